@@ -1,0 +1,9 @@
+# estimators: CEM (and more), behind one interface.
+add_library(glimpse_estimators
+  cross_entropy_method.cc
+  estimator.cc
+  estimator_factory.cc
+  observation_fit.cc
+)
+target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(glimpse_estimators PUBLIC glimpse_inference)

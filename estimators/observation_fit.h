@@ -1,0 +1,49 @@
+// Fitting an agent's observation parameters to a dataset: the glue every front end
+// (CLI, examples, benchmarks) shares, so none of them holds an algorithm of its own.
+//
+// Parameters not estimated are fixed at the dataset's recorded truth, as the paper
+// assumes; a dataset that lacks the truth for one of them is an error. The likelihood
+// engine is built once for the search box (fixed parameters: a point), and the chosen
+// estimator runs on it.
+//
+//   FitOptions options;  options.parameters = {"r_obs", "theta_obs"};
+//   FitResult fit = FitObservationModel(data, PaperAgentModel(), options);
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "estimators/estimator.h"
+#include "inference/trajectory_likelihood.h"
+
+namespace glimpse {
+
+struct FitOptions {
+  std::string estimator = "cem";
+  std::vector<std::string> parameters = {"r_obs", "theta_obs"};  // to estimate
+  // Search bounds by name; missing names use the model's default bounds.
+  std::map<std::string, std::pair<double, double>> bounds;
+  EstimatorOptions estimator_options;
+  LikelihoodOptions likelihood;
+};
+
+struct FitResult {
+  std::vector<std::string> names;  // all model parameters
+  std::vector<std::string> estimated;
+  EstimateResult estimate;
+  LikelihoodResult at_estimate;        // the engine's full report at the estimate
+  std::map<std::string, double> truth;  // as recorded in the dataset
+  double setup_seconds = 0.0;           // building the engine's cache
+};
+
+// Throws std::invalid_argument naming the parameter for unknown names, a missing truth
+// or empty bounds.
+FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentModel& model,
+                              const FitOptions& options);
+
+// The Objective an estimator sees for `engine`.
+Objective LikelihoodObjective(const TrajectoryLikelihood& engine);
+
+}  // namespace glimpse

@@ -1,0 +1,11 @@
+# The command line (build/glimpse) and the examples: thin layers over the libraries.
+add_executable(glimpse
+  cli/main.cc
+  cli/cli_common.cc
+  cli/demo_command.cc
+  cli/estimate_command.cc
+  cli/evaluate_command.cc
+  cli/simulate_command.cc
+)
+target_link_libraries(glimpse PRIVATE glimpse_estimators CLI11::CLI11 nlohmann_json::nlohmann_json)
+set_target_properties(glimpse PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,101 @@
+#include "examples/cli/cli_common.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+
+namespace glimpse::cli {
+
+std::vector<std::string> SplitList(const std::string& list) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t comma = list.find(',', start);
+    const std::string item = list.substr(start, comma == std::string::npos ? comma : comma - start);
+    if (item.empty()) throw std::invalid_argument("--params: empty name in '" + list + "'");
+    out.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+void Progress(const std::string& what, size_t done, size_t total) {
+  if (isatty(STDERR_FILENO))
+    std::fprintf(stderr, "\r%s: %zu / %zu", what.c_str(), done, total);
+  else if (done == total || done % (total / 4 + 1) == 0)
+    std::fprintf(stderr, "%s: %zu / %zu\n", what.c_str(), done, total);
+}
+
+void ProgressDone() {
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+}
+
+nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
+  nlohmann::json estimate = nlohmann::json::object(), fixed = nlohmann::json::object();
+  for (size_t i = 0; i < fit.names.size(); ++i) {
+    const bool is_estimated = std::find(fit.estimated.begin(), fit.estimated.end(),
+                                        fit.names[i]) != fit.estimated.end();
+    (is_estimated ? estimate : fixed)[fit.names[i]] = fit.estimate.params[i];
+  }
+  const EstimatorSummary& s = fit.estimate.summary;
+  nlohmann::json trace = nlohmann::json::array();
+  for (const TracePoint& p : s.trace) trace.push_back({p.evaluations, p.best_value});
+  return {
+      {"estimate", estimate},
+      {"fixed", fixed},
+      {"truth", fit.truth},
+      {"log_likelihood", fit.estimate.log_likelihood},
+      {"standard_error", fit.at_estimate.standard_error},
+      {"marginalisation", fit.at_estimate.method()},
+      {"evaluations", s.evaluations},
+      {"iterations", s.iterations},
+      {"wall_seconds", s.wall_seconds},
+      {"setup_seconds", fit.setup_seconds},
+      {"estimator", s.estimator},
+      {"termination", ToString(s.termination)},
+      {"message", s.message},
+      {"seed", s.seed},
+      {"trajectories", trajectories},
+      {"trace", trace},
+  };
+}
+
+std::vector<double> ParametersFromEstimateFile(const std::string& path,
+                                               const std::vector<std::string>& names,
+                                               const std::map<std::string, double>& truth) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open estimate file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ": malformed JSON: " + e.what());
+  }
+  if (!j.is_object() || !j.contains("estimate") || !j["estimate"].is_object())
+    throw std::runtime_error(path + ": field 'estimate' is missing or not an object");
+  const nlohmann::json& e = j["estimate"];
+  for (const auto& [key, value] : e.items())
+    if (std::find(names.begin(), names.end(), key) == names.end())
+      throw std::runtime_error(path + ": field 'estimate." + key + "' is not a model parameter");
+  std::vector<double> params;
+  for (const std::string& name : names) {
+    if (e.contains(name)) {
+      if (!e[name].is_number() || !std::isfinite(e[name].get<double>()))
+        throw std::runtime_error(path + ": field 'estimate." + name + "' is not a finite number");
+      params.push_back(e[name].get<double>());
+    } else if (truth.count(name)) {
+      params.push_back(truth.at(name));
+    } else {
+      throw std::runtime_error(path + ": field 'estimate." + name +
+                               "' is missing and the dataset records no truth for it");
+    }
+  }
+  return params;
+}
+
+}  // namespace glimpse::cli

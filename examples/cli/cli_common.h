@@ -1,0 +1,38 @@
+// Shared pieces of the glimpse command line: parsing helpers, progress and printing.
+// Commands are thin parse-call-print wrappers over the libraries.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "estimators/observation_fit.h"
+#include "models/dataset.h"
+
+namespace glimpse::cli {
+
+// Registers each command on `app`.
+void AddSimulateCommand(CLI::App& app);
+void AddEstimateCommand(CLI::App& app);
+void AddEvaluateCommand(CLI::App& app);
+void AddDemoCommand(CLI::App& app);
+
+// "r_obs,theta_obs" -> {"r_obs", "theta_obs"}; rejects empty names.
+std::vector<std::string> SplitList(const std::string& list);
+
+// Progress on stderr, overwritten in place when stderr is a terminal.
+void Progress(const std::string& what, size_t done, size_t total);
+void ProgressDone();
+
+// A FitResult as the JSON object `glimpse estimate --json` prints.
+nlohmann::json FitToJson(const FitResult& fit, size_t trajectories);
+
+// Parameter vector for `model` from an estimate file's "estimate" object, filling the
+// parameters it lacks from the dataset's truth. Throws naming the file and field.
+std::vector<double> ParametersFromEstimateFile(const std::string& path,
+                                               const std::vector<std::string>& names,
+                                               const std::map<std::string, double>& truth);
+
+}  // namespace glimpse::cli

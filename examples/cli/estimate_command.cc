@@ -1,0 +1,69 @@
+// glimpse estimate: fits observation parameters to a dataset folder.
+#include <cmath>
+#include <filesystem>
+#include <cstdio>
+#include <memory>
+
+#include "examples/cli/cli_common.h"
+#include "models/atomic_output.h"
+#include "models/dataset_io.h"
+
+namespace glimpse::cli {
+
+void AddEstimateCommand(CLI::App& app) {
+  struct Args {
+    std::string data, estimator = "cem", params = "r_obs,theta_obs", out;
+    uint64_t seed = 1;
+    int max_evaluations = 2000, threads = 0;
+    bool json = false, force = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("estimate", "Estimate observation parameters from a dataset");
+  cmd->add_option("--data", args->data, "dataset folder")->required();
+  cmd->add_option("--estimator", args->estimator, "estimator (default cem)");
+  cmd->add_option("--params", args->params,
+                  "comma-separated parameters to estimate (default r_obs,theta_obs); the "
+                  "others are fixed at the dataset's truth");
+  cmd->add_option("--seed", args->seed, "estimator seed (default 1)");
+  cmd->add_option("--max-evaluations", args->max_evaluations, "objective budget (default 2000)");
+  cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_option("--out", args->out, "also write the JSON result to this file");
+  cmd->add_flag("--force", args->force, "replace an existing --out file");
+  cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
+  cmd->callback([args]() {
+    if (!args->out.empty() && !args->force && std::filesystem::exists(args->out))
+      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
+    FitOptions options;
+    options.estimator = args->estimator;
+    options.parameters = SplitList(args->params);
+    options.estimator_options.seed = args->seed;
+    options.estimator_options.max_evaluations = args->max_evaluations;
+    options.estimator_options.progress = [](int it, int evals, double best) {
+      std::fprintf(stderr, "estimate: iteration %d, %d evaluations, best log-likelihood %.10g\n",
+                   it, evals, best);
+    };
+    options.likelihood.threads = args->threads;
+    MakeEstimator(options.estimator);  // unknown names fail before the engine is built
+    const FitResult fit = FitObservationModel(data, PaperAgentModel(), options);
+    const nlohmann::json j = FitToJson(fit, data->trajectories.size());
+    if (!args->out.empty()) WriteFileAtomically(args->out, j.dump(2) + "\n", args->force);
+    if (args->json) {
+      std::printf("%s\n", j.dump(2).c_str());
+      return;
+    }
+    std::printf("%-10s %14s %14s %12s\n", "parameter", "truth", "estimate", "error");
+    for (const std::string& name : fit.estimated) {
+      const double e = j["estimate"][name].get<double>();
+      const auto t = fit.truth.find(name);
+      if (t != fit.truth.end())
+        std::printf("%-10s %14.6f %14.6f %+11.4f%%\n", name.c_str(), t->second, e,
+                    100.0 * (e - t->second) / t->second);
+      else
+        std::printf("%-10s %14s %14.6f %12s\n", name.c_str(), "-", e, "-");
+    }
+    std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
+  });
+}
+
+}  // namespace glimpse::cli

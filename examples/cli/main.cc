@@ -1,0 +1,29 @@
+// glimpse: learn what an agent can perceive from how it moves.
+//
+//   glimpse demo                     simulate paper-obs-1, fit it with CEM, evaluate
+//   glimpse simulate --scenario paper-obs-1 --out data/obs1
+//   glimpse estimate --data data/obs1 --estimator cem --params r_obs,theta_obs --json
+//   glimpse evaluate --data data/obs1 --estimate fit.json --json
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+
+#include "examples/cli/cli_common.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"glimpse: estimate what an agent can perceive from how it moves"};
+  app.require_subcommand(1);
+  glimpse::cli::AddDemoCommand(app);
+  glimpse::cli::AddSimulateCommand(app);
+  glimpse::cli::AddEstimateCommand(app);
+  glimpse::cli::AddEvaluateCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "glimpse: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

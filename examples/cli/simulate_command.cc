@@ -1,0 +1,64 @@
+// glimpse simulate: writes a dataset folder (models/dataset_io.h).
+#include <cstdio>
+#include <memory>
+
+#include "examples/cli/cli_common.h"
+#include "inference/simulator.h"
+#include "models/dataset_io.h"
+
+namespace glimpse::cli {
+
+void AddSimulateCommand(CLI::App& app) {
+  struct Args {
+    std::string scenario, out;
+    double r_obs = 0, theta_obs = 0, p_obs = 0, sigma_v = 0, sigma_omega = 0, lapse = 0;
+    int trajectories = 500, threads = 0;
+    uint64_t seed = 1;
+    bool force = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("simulate", "Simulate trajectories and write a dataset folder");
+  auto* scenario = cmd->add_option("--scenario", args->scenario,
+                                   "named scenario (paper-obs-1..4, paper-prob-1..4, paper-policy)");
+  auto* r = cmd->add_option("--r-obs", args->r_obs, "cone range (custom scenario)");
+  auto* t = cmd->add_option("--theta-obs", args->theta_obs, "cone half-angle, radians");
+  auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability in [0, 1]");
+  scenario->excludes(r)->excludes(t)->excludes(p);
+  auto* n = cmd->add_option("--trajectories", args->trajectories, "number of trajectories (default 500)");
+  cmd->add_option("--seed", args->seed, "seed of layouts, detections and noise (default 1)");
+  cmd->add_option("--sigma-v", args->sigma_v, "generation noise on v (default 0: none)");
+  cmd->add_option("--sigma-omega", args->sigma_omega, "generation noise on omega (default 0)");
+  cmd->add_option("--lapse", args->lapse, "lapse probability of the generation noise (default 0)");
+  cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_option("--out", args->out, "dataset folder to create")->required();
+  cmd->add_flag("--force", args->force, "replace an existing dataset folder");
+  cmd->callback([args, scenario, r, t, p, n]() {
+    Scenario s;
+    if (!scenario->empty()) {
+      s = MakeScenario(args->scenario);
+    } else {
+      if (r->empty() || t->empty() || p->empty())
+        throw std::invalid_argument("simulate: give --scenario, or all of --r-obs --theta-obs --p-obs");
+      s = PaperScenario(args->r_obs, args->theta_obs, args->p_obs);
+    }
+    if (!n->empty() || scenario->empty()) s.trajectories = args->trajectories;
+    if (args->trajectories < 1)
+      throw std::invalid_argument("--trajectories = " + std::to_string(args->trajectories) +
+                                  "; must be >= 1");
+    s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
+    s.noise.lapse = args->lapse;
+    if (args->sigma_v < 0 || args->sigma_omega < 0 || !(args->lapse >= 0 && args->lapse < 1))
+      throw std::invalid_argument("noise: sigmas must be >= 0 and lapse in [0, 1)");
+    SimulationOptions options;
+    options.seed = args->seed;
+    options.threads = args->threads;
+    options.progress = [](size_t d, size_t total) { Progress("simulate", d, total); };
+    const Dataset data = SimulateScenario(s, PaperAgentModel(), options);
+    ProgressDone();
+    WriteDataset(data, args->out, args->force);
+    std::printf("wrote %zu trajectories (%zu steps) to %s\n", data.trajectories.size(),
+                data.num_steps(), args->out.c_str());
+  });
+}
+
+}  // namespace glimpse::cli

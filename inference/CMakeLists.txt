@@ -1,0 +1,10 @@
+# inference: random streams, the simulator, the likelihood engine.
+add_library(glimpse_inference
+  evaluation.cc
+  frechet_distance.cc
+  simulator.cc
+  step_cache.cc
+  trajectory_likelihood.cc
+)
+target_include_directories(glimpse_inference PUBLIC ${PROJECT_SOURCE_DIR} ${RANDOM123_INCLUDE_DIR})
+target_link_libraries(glimpse_inference PUBLIC glimpse_models OpenMP::OpenMP_CXX)

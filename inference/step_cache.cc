@@ -1,0 +1,165 @@
+#include "inference/step_cache.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "inference/parallel.h"
+
+namespace glimpse::internal {
+namespace {
+
+struct LocalCache {
+  std::vector<CachedStep> steps;
+  std::vector<SensedObstacle> candidates;
+  std::vector<uint32_t> ids;
+  std::vector<double> tables;
+  double constant = 0.0;
+  int max_candidates = 0;
+  size_t live = 0;
+};
+
+std::string Where(size_t trajectory, size_t step) {
+  return "trajectory " + std::to_string(trajectory) + " step " + std::to_string(step);
+}
+
+// log pi(u | mean) with the Gaussian constants hoisted out of the table loops.
+class Scorer {
+ public:
+  Scorer(const ActionNoise& noise, int dim) : noise_(noise), dim_(dim) {
+    for (int k = 0; k < dim; ++k) {
+      inverse_sigma_[k] = 1.0 / noise.sigma[k];
+      log_normaliser_ -= std::log(noise.sigma[k]) + 0.5 * std::log(2.0 * kPi);
+    }
+  }
+  double operator()(const Action& u, const Action& mean) const {
+    if (noise_.lapse > 0.0) return noise_.LogDensity(u, mean, dim_);
+    double q = 0.0;
+    for (int k = 0; k < dim_; ++k) {
+      const double z = (u[k] - mean[k]) * inverse_sigma_[k];
+      q += z * z;
+    }
+    return log_normaliser_ - 0.5 * q;
+  }
+
+ private:
+  const ActionNoise& noise_;
+  int dim_;
+  double inverse_sigma_[3] = {0, 0, 0};
+  double log_normaliser_ = 0.0;
+};
+
+double LogPolicyOf(const AgentModel& model, const Scorer& score, const AgentState& x,
+                   const Action& u, const PolicyContext& context,
+                   std::span<const DetectedObstacle> detected) {
+  return score(u, model.policy->Act(x, context, detected));
+}
+
+}  // namespace
+
+size_t StepCache::memory_bytes() const {
+  return steps.size() * sizeof(CachedStep) + candidates.size() * sizeof(SensedObstacle) +
+         candidate_ids.size() * sizeof(uint32_t) + log_policy.size() * sizeof(double);
+}
+
+StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
+                         const ActionNoise& scoring, std::span<const double> lower,
+                         std::span<const double> upper, const StepCacheOptions& options) {
+  std::string why;
+  if (!scoring.IsValidForScoring(model.dynamics->action_dim(), &why))
+    throw std::invalid_argument("scoring noise: " + why);
+  const int K = options.max_table_candidates;
+  if (K < 0 || K > 20) throw std::invalid_argument("max_exact_candidates must be in [0, 20]");
+
+  const Scorer score(scoring, model.dynamics->action_dim());
+  std::vector<LocalCache> local(data.trajectories.size());
+  ParallelFor(data.trajectories.size(), options.threads, [&](size_t i) {
+    const Trajectory& traj = data.trajectories[i];
+    LocalCache& out = local[i];
+    std::vector<DetectedObstacle> all, detected;
+    std::vector<uint32_t> ids;
+    for (size_t t = 0; t + 1 < traj.states.size(); ++t) {
+      const AgentState& x = traj.states[t];
+      const Action u = model.dynamics->RecoverAction(x, traj.states[t + 1], data.info.h);
+      if (!x.position.allFinite() || !std::isfinite(x.phi) || !std::isfinite(x.psi) ||
+          !u.allFinite())
+        throw std::invalid_argument(Where(i, t) + ": non-finite state or action");
+      const PolicyContext context{traj.world.goal, t * data.info.h};
+      CachedStep step;
+      step.step = static_cast<uint32_t>(t);
+      all.clear();
+      const LocalFrame frame(x.position, x.psi);
+      for (size_t k = 0; k < traj.world.obstacles.size(); ++k) {
+        const Obstacle& o = traj.world.obstacles[k];
+        const Vec2 c = o.CentreAt(context.time);
+        const Vec2 local_c = frame(c);
+        const SensedObstacle sensed = MakeSensedObstacle(local_c.x(), local_c.y(), o.radius());
+        if (!model.observation->MayDetect(sensed, lower, upper)) continue;
+        out.candidates.push_back(sensed);
+        out.ids.push_back(static_cast<uint32_t>(k));
+        all.push_back({c, o.radius()});
+      }
+      if (all.size() > 4096)
+        throw std::invalid_argument(Where(i, t) + ": more than 4096 candidate obstacles");
+      step.num_candidates = static_cast<uint16_t>(all.size());
+      if (all.empty()) {
+        out.constant += LogPolicyOf(model, score, x, u, context, {});
+        continue;
+      }
+      out.max_candidates = std::max<int>(out.max_candidates, static_cast<int>(all.size()));
+      step.log_policy_empty = LogPolicyOf(model, score, x, u, context, {});
+      if (static_cast<int>(all.size()) <= K) {
+        step.tabled = 1;
+        const uint64_t subsets = uint64_t{1} << all.size();
+        for (uint64_t mask = 0; mask < subsets; ++mask) {
+          detected.clear();
+          for (size_t b = 0; b < all.size(); ++b)
+            if ((mask >> b) & 1u) detected.push_back(all[b]);
+          out.tables.push_back(LogPolicyOf(model, score, x, u, context, detected));
+        }
+      } else {
+        ++out.live;
+      }
+      out.steps.push_back(step);
+    }
+  });
+
+  StepCache cache;
+  cache.trajectory_begin.push_back(0);
+  for (size_t i = 0; i < local.size(); ++i) {
+    LocalCache& l = local[i];
+    cache.trajectory_candidates.push_back(cache.candidates.size());
+    cache.trajectory_tables.push_back(cache.log_policy.size());
+    cache.steps.insert(cache.steps.end(), l.steps.begin(), l.steps.end());
+    cache.candidates.insert(cache.candidates.end(), l.candidates.begin(), l.candidates.end());
+    cache.candidate_ids.insert(cache.candidate_ids.end(), l.ids.begin(), l.ids.end());
+    cache.log_policy.insert(cache.log_policy.end(), l.tables.begin(), l.tables.end());
+    cache.trajectory_begin.push_back(cache.steps.size());
+    cache.constant.push_back(l.constant);
+    cache.num_steps.push_back(data.trajectories[i].states.size() - 1);
+    cache.max_candidates = std::max(cache.max_candidates, l.max_candidates);
+    cache.live_steps += l.live;
+    LocalCache().steps.swap(l.steps);  // release as we go
+    std::vector<double>().swap(l.tables);
+  }
+  return cache;
+}
+
+double LiveLogPolicy(const Dataset& data, const AgentModel& model, const ActionNoise& scoring,
+                     size_t trajectory, uint32_t step,
+                     std::span<const uint32_t> candidate_ids, uint64_t mask) {
+  const Trajectory& traj = data.trajectories[trajectory];
+  const AgentState& x = traj.states[step];
+  const Action u = model.dynamics->RecoverAction(x, traj.states[step + 1], data.info.h);
+  const PolicyContext context{traj.world.goal, step * data.info.h};
+  std::vector<DetectedObstacle> detected;
+  for (size_t b = 0; b < candidate_ids.size(); ++b) {
+    if (!((mask >> b) & 1u)) continue;
+    const Obstacle& o = traj.world.obstacles[candidate_ids[b]];
+    detected.push_back({o.CentreAt(context.time), o.radius()});
+  }
+  return LogPolicyOf(model, Scorer(scoring, model.dynamics->action_dim()), x, u, context,
+                     detected);
+}
+
+}  // namespace glimpse::internal

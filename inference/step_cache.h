@@ -1,0 +1,66 @@
+// Everything about a dataset that does not depend on the observation parameters,
+// computed once (the engine's precomputation).
+//
+// For each step t of each trajectory: the recovered action u_t; the candidates, i.e.
+// the obstacles the observation model may detect for some parameter vector in the
+// search box (ObservationModel::MayDetect), expressed in the sensor frame; and, when
+// there are at most K candidates, the table log pi(u_t | x_t, z) over all 2^n subsets
+// z of the candidates (bit i of the index = candidate i detected). Steps without
+// candidates contribute log pi(u_t | x_t, {}) whatever the parameters; their sum is
+// stored once per trajectory. The policy is deterministic, so this table is exact and
+// is shared by every evaluation.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "models/agent_model.h"
+#include "models/dataset.h"
+
+namespace glimpse::internal {
+
+// 16 bytes: an evaluation streams every cached step, so size is speed. Candidate and
+// table offsets are running sums within a trajectory (trajectory_candidates,
+// trajectory_tables), not stored per step.
+struct CachedStep {
+  double log_policy_empty = 0.0;  // log pi(u | x, {}): the term when nothing is detectable
+  uint32_t step = 0;
+  uint16_t num_candidates = 0;
+  uint16_t tabled = 0;  // 1: log_policy holds its 2^n table; 0: more than K, evaluated live
+};
+
+struct StepCache {
+  std::vector<CachedStep> steps;        // steps with candidates, grouped by trajectory
+  std::vector<size_t> trajectory_begin;  // trajectory i owns steps[begin[i], begin[i+1])
+  std::vector<uint64_t> trajectory_candidates;  // first candidate of each trajectory
+  std::vector<uint64_t> trajectory_tables;      // first table entry of each trajectory
+  std::vector<double> constant;          // per trajectory: sum over steps w/o candidates
+  std::vector<size_t> num_steps;         // per trajectory: number of actions
+  std::vector<SensedObstacle> candidates;
+  std::vector<uint32_t> candidate_ids;   // index of the obstacle in its world
+  std::vector<double> log_policy;        // tables, 2^n entries per tabled step
+  int max_candidates = 0;
+  size_t live_steps = 0;                 // steps with more than K candidates
+
+  size_t memory_bytes() const;
+};
+
+struct StepCacheOptions {
+  int max_table_candidates = 12;  // K: tables up to 2^K entries per step
+  int threads = 0;
+};
+
+// Throws std::invalid_argument naming the trajectory and step on a non-finite state or
+// recovered action, or on a scoring noise that is not a proper density.
+StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
+                         const ActionNoise& scoring, std::span<const double> lower,
+                         std::span<const double> upper, const StepCacheOptions& options);
+
+// log pi(u_t | x_t, z) for z = the candidates of `step` whose bit is set in `mask`,
+// computed live (for steps without a table).
+double LiveLogPolicy(const Dataset& data, const AgentModel& model, const ActionNoise& scoring,
+                     size_t trajectory, uint32_t step,
+                     std::span<const uint32_t> candidate_ids, uint64_t mask);
+
+}  // namespace glimpse::internal

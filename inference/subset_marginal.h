@@ -1,0 +1,111 @@
+// The per-step marginal over detection outcomes,
+//
+//   L_t = sum_z O(z | x_t) pi(u_t | x_t, z),   O(z) = prod_{i in z} q_i prod_{i in A \ z} (1 - q_i),
+//
+// where A is the set of candidates with q_i > 0 (the others are never detected). The
+// policy term is read through `log_pi(mask)`, mask = bits of the detected candidates.
+//
+// Exact: enumerates the 2^|A| subsets in the log domain (shift by the largest log pi,
+// and fall back to weighting in logs when the shifted sum underflows).
+// Monte Carlo: M draws z_m, candidate i in z_m when U(trajectory, step, m, id_i) < q_i,
+// where id_i is the obstacle's identity, so the same draws serve every parameter
+// vector (common random numbers). Returns log(mean) corrected for its downward bias by
+// the delta method, log Lhat + s^2 / (2 M Lhat^2), and the variance of that estimate,
+// s^2 / (M Lhat^2).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "inference/random_stream.h"
+
+namespace glimpse::internal {
+
+struct StepEstimate {
+  double log_value = 0.0;
+  double variance = 0.0;  // 0 when exact
+};
+
+// Terms more than e^-700 below the largest are dropped before exp: they cannot change
+// the sum in double precision, and exp's underflow path is slow.
+inline constexpr double kNegligibleLog = -700.0;
+
+// Below this the shifted sum is treated as underflowed.
+inline constexpr double kUnderflow = 1e-280;
+
+template <typename LogPi>
+double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_pi) {
+  if (active == 0) return log_pi(uint64_t{0});
+  double m = -std::numeric_limits<double>::infinity();
+  for (uint64_t s = active;; s = (s - 1) & active) {
+    m = std::max(m, log_pi(s));
+    if (s == 0) break;
+  }
+  if (!std::isfinite(m)) return m;
+  double sum = 0.0;
+  for (uint64_t s = active;; s = (s - 1) & active) {
+    double w = 1.0;
+    for (uint64_t bits = active; bits; bits &= bits - 1) {
+      const int i = __builtin_ctzll(bits);
+      w *= ((s >> i) & 1u) ? q[i] : 1.0 - q[i];
+    }
+    const double shifted = log_pi(s) - m;
+    if (shifted > kNegligibleLog) sum += w * std::exp(shifted);  // skip exp's slow underflow
+    if (s == 0) break;
+  }
+  if (sum > kUnderflow) return m + std::log(sum);
+  // Every subset the weights allow is far below the best one: weigh in logs.
+  double best = -std::numeric_limits<double>::infinity();
+  std::vector<double> terms;
+  for (uint64_t s = active;; s = (s - 1) & active) {
+    double lw = log_pi(s);
+    for (uint64_t bits = active; bits; bits &= bits - 1) {
+      const int i = __builtin_ctzll(bits);
+      lw += std::log(((s >> i) & 1u) ? q[i] : 1.0 - q[i]);
+    }
+    terms.push_back(lw);
+    best = std::max(best, lw);
+    if (s == 0) break;
+  }
+  if (!std::isfinite(best)) return best;
+  double total = 0.0;
+  for (double lw : terms) total += std::exp(lw - best);
+  return best + std::log(total);
+}
+
+// Address of draw m of obstacle `id` within a step (see random_stream.h).
+inline uint32_t MarginalDrawIndex(int draw, uint32_t id) {
+  return (static_cast<uint32_t>(draw) << 12) | (id & 0xFFFu);
+}
+
+template <typename LogPi>
+StepEstimate MonteCarloLogMarginal(std::span<const double> q, std::span<const uint32_t> ids,
+                                   uint64_t active, int draws, const RandomStream& stream,
+                                   uint32_t trajectory, uint32_t step, LogPi&& log_pi) {
+  std::vector<double> values(static_cast<size_t>(draws));
+  double m = -std::numeric_limits<double>::infinity();
+  for (int d = 0; d < draws; ++d) {
+    uint64_t mask = 0;
+    for (uint64_t bits = active; bits; bits &= bits - 1) {
+      const int i = __builtin_ctzll(bits);
+      if (stream.Uniform(trajectory, step, MarginalDrawIndex(d, ids[i])) < q[i])
+        mask |= uint64_t{1} << i;
+    }
+    values[d] = log_pi(mask);
+    m = std::max(m, values[d]);
+  }
+  if (!std::isfinite(m)) return {m, 0.0};
+  double mean = 0.0;
+  for (double& v : values) mean += (v = std::exp(v - m));
+  mean /= draws;
+  double ss = 0.0;
+  for (double v : values) ss += (v - mean) * (v - mean);
+  const double s2 = draws > 1 ? ss / (draws - 1) : 0.0;
+  const double rel_var = s2 / (draws * mean * mean);
+  return {m + std::log(mean) + 0.5 * rel_var, rel_var};
+}
+
+}  // namespace glimpse::internal

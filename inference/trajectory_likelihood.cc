@@ -1,0 +1,164 @@
+#include "inference/trajectory_likelihood.h"
+
+#include <bit>
+#include <cmath>
+#include <stdexcept>
+
+#include "inference/parallel.h"
+#include "inference/random_stream.h"
+#include "inference/subset_marginal.h"
+
+namespace glimpse {
+
+bool LikelihoodOptions::IsValid(std::string* why) const {
+  if (max_exact_candidates < 0 || max_exact_candidates > 20) {
+    *why = "max_exact_candidates = " + std::to_string(max_exact_candidates) +
+           "; must be in [0, 20]";
+    return false;
+  }
+  if (monte_carlo_draws < 1 || monte_carlo_draws > (1 << 20)) {
+    *why = "monte_carlo_draws = " + std::to_string(monte_carlo_draws) +
+           "; must be in [1, 2^20]";
+    return false;
+  }
+  if (threads < 0) {
+    *why = "threads = " + std::to_string(threads) + "; must be >= 0";
+    return false;
+  }
+  return true;
+}
+
+std::string LikelihoodResult::method() const {
+  if (monte_carlo_steps == 0) return "exact enumeration";
+  if (exact_steps == 0) return "monte carlo";
+  return "mixed: " + std::to_string(exact_steps) + " steps exact, " +
+         std::to_string(monte_carlo_steps) + " monte carlo";
+}
+
+ActionNoise ResolveScoringNoise(const Dataset& data, const ActionNoise& requested) {
+  if (!requested.IsNoiseFree()) return requested;
+  if (!data.info.noise.IsNoiseFree() && data.info.noise.sigma[0] > 0.0) return data.info.noise;
+  return DefaultScoringNoise();
+}
+
+TrajectoryLikelihood::TrajectoryLikelihood(std::shared_ptr<const Dataset> data,
+                                           AgentModel model, std::vector<double> lower,
+                                           std::vector<double> upper,
+                                           LikelihoodOptions options)
+    : data_(std::move(data)),
+      model_(std::move(model)),
+      lower_(std::move(lower)),
+      upper_(std::move(upper)),
+      options_(std::move(options)) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("likelihood options: " + why);
+  if (!data_ || data_->trajectories.empty())
+    throw std::invalid_argument("likelihood: the dataset has no trajectories");
+  const auto& specs = model_.observation->parameters();
+  if (lower_.size() != specs.size() || upper_.size() != specs.size())
+    throw std::invalid_argument("likelihood: bounds need one entry per parameter");
+  for (size_t i = 0; i < specs.size(); ++i)
+    if (!(lower_[i] <= upper_[i]))
+      throw std::invalid_argument("likelihood: empty bounds for " + specs[i].name);
+  scoring_ = ResolveScoringNoise(*data_, options_.scoring_noise);
+  internal::StepCacheOptions cache_options;
+  cache_options.max_table_candidates = options_.max_exact_candidates;
+  cache_options.threads = options_.threads;
+  cache_ = internal::BuildStepCache(*data_, model_, scoring_, lower_, upper_, cache_options);
+}
+
+LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) const {
+  const auto& specs = model_.observation->parameters();
+  if (params.size() != specs.size())
+    throw std::invalid_argument("likelihood: expected " + std::to_string(specs.size()) +
+                                " parameters");
+  for (size_t i = 0; i < specs.size(); ++i)
+    if (!(params[i] >= lower_[i] && params[i] <= upper_[i]))
+      throw std::invalid_argument(specs[i].name + " = " + std::to_string(params[i]) +
+                                  " is outside the engine's box [" +
+                                  std::to_string(lower_[i]) + ", " +
+                                  std::to_string(upper_[i]) + "]");
+  const auto detection = model_.observation->Bind(params);
+  const RandomStream stream(options_.seed, RandomStream::Purpose::kMarginal);
+  const size_t n = data_->trajectories.size();
+
+  LikelihoodResult result;
+  result.per_trajectory.assign(n, 0.0);
+  result.per_trajectory_variance.assign(n, 0.0);
+  std::vector<size_t> exact(n, 0), mc(n, 0), bad(n, 0);
+
+  internal::ParallelFor(n, options_.threads, [&](size_t i) {
+    const size_t first = cache_.trajectory_begin[i], last = cache_.trajectory_begin[i + 1];
+    if (first == last) {
+      result.per_trajectory[i] = cache_.constant[i];
+      return;
+    }
+    // One batched call for all candidates of the trajectory (they are contiguous).
+    size_t cand = cache_.trajectory_candidates[i], table = cache_.trajectory_tables[i];
+    const size_t cand_end = i + 1 < n ? cache_.trajectory_candidates[i + 1]
+                                      : cache_.candidates.size();
+    std::vector<double> q(cand_end - cand);
+    detection->Probabilities(
+        std::span<const SensedObstacle>(&cache_.candidates[cand], q.size()), q);
+    const double* q_next = q.data();
+    double sum = cache_.constant[i], variance = 0.0;
+    for (size_t k = first; k < last; ++k) {
+      const internal::CachedStep& step = cache_.steps[k];
+      const size_t nc = step.num_candidates;
+      const std::span<const double> qs(q_next, nc);
+      const std::span<const uint32_t> ids(&cache_.candidate_ids[cand], nc);
+      const double* step_table = step.tabled ? &cache_.log_policy[table] : nullptr;
+      q_next += nc;
+      cand += nc;
+      if (step.tabled) table += size_t{1} << nc;
+
+      uint64_t active = 0;
+      for (size_t b = 0; b < nc; ++b) active |= uint64_t{qs[b] > 0.0} << b;
+      if (active == 0) {
+        sum += step.log_policy_empty;  // nothing detectable at these parameters
+        exact[i] += 1;
+        continue;
+      }
+
+      const bool use_mc = options_.force_monte_carlo ||
+                          (!step.tabled && std::popcount(active) > options_.max_exact_candidates);
+      double term;
+      auto marginal = [&](auto&& log_pi) {
+        if (!use_mc) return internal::ExactLogMarginal(qs, active, log_pi);
+        const auto e = internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
+                                                       stream, static_cast<uint32_t>(i),
+                                                       step.step, log_pi);
+        variance += e.variance;
+        return e.log_value;
+      };
+      if (step_table) {
+        term = marginal([step_table](uint64_t mask) { return step_table[mask]; });
+      } else {
+        term = marginal([&](uint64_t mask) {
+          return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);
+        });
+      }
+      (use_mc ? mc[i] : exact[i]) += 1;
+      if (!std::isfinite(term)) ++bad[i];
+      sum += term;
+    }
+    result.per_trajectory[i] = sum;
+    result.per_trajectory_variance[i] = variance;
+  });
+
+  double total = 0.0, total_variance = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    total += result.per_trajectory[i];
+    total_variance += result.per_trajectory_variance[i];
+    result.exact_steps += exact[i];
+    result.monte_carlo_steps += mc[i];
+    result.non_finite_steps += bad[i];
+    result.constant_steps += cache_.num_steps[i] -
+                             (cache_.trajectory_begin[i + 1] - cache_.trajectory_begin[i]);
+  }
+  result.log_likelihood = total;
+  result.standard_error = std::sqrt(total_variance);
+  return result;
+}
+
+}  // namespace glimpse

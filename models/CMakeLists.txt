@@ -1,0 +1,16 @@
+# models: world, dynamics, observation spaces, detection, policies, data formats.
+add_library(glimpse_models
+  action_noise.cc
+  atomic_output.cc
+  attractor_repulsor_policy.cc
+  cone_observation_space.cc
+  csv_reader.cc
+  dataset_io.cc
+  obstacle.cc
+  observation_model.cc
+  scenario.cc
+  unicycle.cc
+  agent_model.cc
+)
+target_include_directories(glimpse_models PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(glimpse_models PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)

@@ -1,0 +1,80 @@
+#include "models/cone_observation_space.h"
+
+#include <stdexcept>
+#include <string>
+
+#include "models/geometry.h"
+
+namespace glimpse {
+namespace {
+
+class ConeMembership final : public Membership {
+ public:
+  ConeMembership(double r_obs, double theta_obs)
+      : r_(r_obs), cos_(std::cos(theta_obs)), sin_(std::sin(theta_obs)) {}
+
+  double Weight(const SensedObstacle& o) const override {
+    return ConeContainsDisc(o, r_, cos_, sin_) ? 1.0 : 0.0;
+  }
+  // The same test without branches: the engine calls this on every candidate of a
+  // trajectory at once, and data-dependent branches would mispredict on most of them.
+  void Weights(std::span<const SensedObstacle> obstacles,
+               std::span<double> weights) const override {
+    const double r = r_, c = cos_, s = sin_;
+    for (size_t i = 0; i < obstacles.size(); ++i) {
+      const SensedObstacle& o = obstacles[i];
+      const double R = o.radius, cx = o.x, cy = std::abs(double{o.y}), d = o.distance;
+      const double t = cx * c + cy * s;
+      const double ex = cx - r * c, ey = cy - r * s;
+      const bool apex = d <= R;
+      const bool wedge = cx >= d * c;
+      const bool edge = (t > 0.0) & (t <= r) & (std::abs(cy * c - cx * s) <= R);
+      const bool tip = (t > r) & (ex * ex + ey * ey <= R * R);
+      const bool inside = apex | (wedge & (d - R <= r)) | (!wedge & (edge | tip));
+      weights[i] = inside ? 1.0 : 0.0;
+    }
+  }
+
+ private:
+  double r_, cos_, sin_;
+};
+
+void CheckCone(double r_obs, double theta_obs) {
+  if (!(r_obs > 0.0) || !std::isfinite(r_obs))
+    throw std::invalid_argument("r_obs = " + std::to_string(r_obs) + "; must be > 0");
+  if (!(theta_obs > 0.0 && theta_obs <= kPi))
+    throw std::invalid_argument("theta_obs = " + std::to_string(theta_obs) +
+                                "; must be in (0, pi]");
+}
+
+}  // namespace
+
+std::vector<ParameterSpec> ConeObservationSpace::parameters() const {
+  // Default search box: wide enough for every paper scenario and the range
+  // r_obs in [15, 120], theta_obs in [0.15, 1.2] with a margin; the engine's cost grows
+  // with the widest cone, so a user who knows more should narrow it.
+  return {{"r_obs", 10.0, 125.0, "range of the cone, world units"},
+          {"theta_obs", 0.1, 1.25, "half-angle of the cone, radians"}};
+}
+
+bool ConeObservationSpace::MayIntersect(const SensedObstacle& obstacle,
+                                        std::span<const double> /*lower*/,
+                                        std::span<const double> upper) const {
+  // Membership only grows with r_obs and theta_obs, so the widest cone decides. The
+  // engine asks about one box for every obstacle of every step: keep its trig.
+  thread_local double last_theta = -1.0, last_cos = 1.0, last_sin = 0.0;
+  if (upper[1] != last_theta) {
+    last_theta = upper[1];
+    last_cos = std::cos(last_theta);
+    last_sin = std::sin(last_theta);
+  }
+  return ConeContainsDisc(obstacle, upper[0], last_cos, last_sin);
+}
+
+std::unique_ptr<Membership> ConeObservationSpace::Bind(
+    std::span<const double> params) const {
+  CheckCone(params[0], params[1]);
+  return std::make_unique<ConeMembership>(params[0], params[1]);
+}
+
+}  // namespace glimpse

@@ -1,0 +1,302 @@
+#include "models/dataset_io.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "models/atomic_output.h"
+#include "models/csv_reader.h"
+
+namespace glimpse {
+namespace fs = std::filesystem;
+using nlohmann::json;
+using internal::CsvReader;
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+// Typed access to meta.json with messages naming the field.
+class Meta {
+ public:
+  Meta(const std::string& path, const json& j) : path_(path), j_(j) {}
+
+  const json& At(const std::string& dotted) const {
+    const json* node = &j_;
+    std::string rest = dotted;
+    while (true) {
+      const size_t dot = rest.find('.');
+      const std::string key = rest.substr(0, dot);
+      if (!node->is_object() || !node->contains(key)) Fail(dotted, "is missing");
+      node = &(*node)[key];
+      if (dot == std::string::npos) return *node;
+      rest = rest.substr(dot + 1);
+    }
+  }
+  double Number(const std::string& field) const {
+    const json& v = At(field);
+    if (!v.is_number()) Fail(field, "is not a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x)) Fail(field, "is not finite");
+    return x;
+  }
+  std::string Text(const std::string& field) const {
+    const json& v = At(field);
+    if (!v.is_string()) Fail(field, "is not a string");
+    return v.get<std::string>();
+  }
+  std::vector<double> Numbers(const std::string& field, size_t n) const {
+    const json& v = At(field);
+    if (!v.is_array() || v.size() != n)
+      Fail(field, "must be an array of " + std::to_string(n) + " numbers");
+    std::vector<double> out;
+    for (const json& e : v) {
+      if (!e.is_number() || !std::isfinite(e.get<double>()))
+        Fail(field, "must hold finite numbers only");
+      out.push_back(e.get<double>());
+    }
+    return out;
+  }
+  [[noreturn]] void Fail(const std::string& field, const std::string& message) const {
+    throw DatasetError(path_ + ": field '" + field + "' " + message);
+  }
+
+ private:
+  std::string path_;
+  const json& j_;
+};
+
+DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* count) {
+  std::ifstream in(path);
+  if (!in) throw DatasetError(path + ": cannot open file (is this a glimpse dataset folder?)");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    throw DatasetError(path + ": malformed JSON: " + std::string(e.what()));
+  }
+  const Meta meta(path, j);
+  if (meta.Text("format") != "glimpse-dataset")
+    meta.Fail("format", "must be 'glimpse-dataset'");
+  if (meta.Number("version") != kFormatVersion)
+    meta.Fail("version", "is " + meta.At("version").dump() + "; this build reads version " +
+                             std::to_string(kFormatVersion));
+  DatasetInfo info;
+  info.scenario = meta.Text("scenario");
+  const json& seed = meta.At("seed");
+  if (!seed.is_number_unsigned()) meta.Fail("seed", "must be a non-negative integer");
+  info.seed = seed.get<uint64_t>();
+  info.h = meta.Number("h");
+  if (!(info.h > 0.0)) meta.Fail("h", "must be > 0");
+  info.max_steps = static_cast<int>(meta.Number("max_steps"));
+  info.dynamics = meta.Text("dynamics");
+  info.observation_space = meta.Text("observation_space");
+  info.policy = meta.Text("policy");
+  const json& truth = meta.At("truth");
+  if (!truth.is_object()) meta.Fail("truth", "must be an object");
+  for (const auto& [name, value] : truth.items()) info.truth[name] = meta.Number("truth." + name);
+  const auto sigma = meta.Numbers("noise.sigma", 3);
+  const auto lo = meta.Numbers("noise.lapse_lower", 3);
+  const auto hi = meta.Numbers("noise.lapse_upper", 3);
+  for (int k = 0; k < 3; ++k) {
+    if (sigma[k] < 0.0) meta.Fail("noise.sigma", "must be >= 0");
+    info.noise.sigma[k] = sigma[k];
+    info.noise.lapse_lower[k] = lo[k];
+    info.noise.lapse_upper[k] = hi[k];
+  }
+  info.noise.lapse = meta.Number("noise.lapse");
+  if (!(info.noise.lapse >= 0.0 && info.noise.lapse < 1.0))
+    meta.Fail("noise.lapse", "must be in [0, 1)");
+
+  const auto bounds = meta.Numbers("world.bounds", 4);
+  const auto start = meta.Numbers("world.start", 4);
+  const auto goal = meta.Numbers("world.goal", 2);
+  world_template->bounds = Box{Vec2(bounds[0], bounds[1]), Vec2(bounds[2], bounds[3])};
+  world_template->start.position = Vec2(start[0], start[1]);
+  world_template->start.phi = start[2];
+  world_template->start.psi = start[3];
+  world_template->goal = Vec2(goal[0], goal[1]);
+  world_template->goal_tolerance = meta.Number("world.goal_tolerance");
+  const double n = meta.Number("trajectories");
+  if (!(n >= 1.0) || n != std::floor(n)) meta.Fail("trajectories", "must be a positive integer");
+  *count = static_cast<size_t>(n);
+  return info;
+}
+
+void ReadStates(const std::string& path, Dataset* data) {
+  CsvReader csv(path, {"trajectory", "step", "x", "y", "phi", "psi"});
+  const long n = static_cast<long>(data->trajectories.size());
+  long current = -1;
+  while (csv.Next()) {
+    const long t = csv.Integer(0);
+    if (t < 0 || t >= n) csv.Fail(0, std::to_string(t) + " is outside [0, " + std::to_string(n) + ")");
+    if (t < current) csv.Fail(0, "trajectories must appear in order");
+    current = t;
+    auto& states = data->trajectories[t].states;
+    if (csv.Integer(1) != static_cast<long>(states.size()))
+      csv.Fail(1, "expected step " + std::to_string(states.size()));
+    AgentState s;
+    s.position = Vec2(csv.Number(2), csv.Number(3));
+    s.phi = csv.Number(4);
+    s.psi = csv.Number(5);
+    states.push_back(s);
+  }
+  for (size_t t = 0; t < data->trajectories.size(); ++t)
+    if (data->trajectories[t].states.size() < 2)
+      throw DatasetError(path + ": trajectory " + std::to_string(t) + " has " +
+                         std::to_string(data->trajectories[t].states.size()) +
+                         " states; needs at least 2 (one action)");
+}
+
+void ReadObstacles(const std::string& dir, Dataset* data) {
+  const std::string path = dir + "/obstacles.csv";
+  CsvReader csv(path, {"trajectory", "obstacle", "motion", "x", "y", "radius", "vx", "vy",
+                       "frame_dt"});
+  const long n = static_cast<long>(data->trajectories.size());
+  std::vector<std::pair<long, long>> replayed;
+  while (csv.Next()) {
+    const long t = csv.Integer(0);
+    if (t < 0 || t >= n) csv.Fail(0, std::to_string(t) + " is outside [0, " + std::to_string(n) + ")");
+    World& w = data->trajectories[t].world;
+    if (csv.Integer(1) != static_cast<long>(w.obstacles.size()))
+      csv.Fail(1, "expected obstacle " + std::to_string(w.obstacles.size()));
+    const Vec2 c(csv.Number(3), csv.Number(4));
+    const double radius = csv.Number(5);
+    if (!(radius >= 0.0)) csv.Fail(5, "must be >= 0");
+    const std::string_view motion = csv.Text(2);
+    if (motion == "static") {
+      w.obstacles.push_back(Obstacle::Static(c, radius));
+    } else if (motion == "constant_velocity") {
+      w.obstacles.push_back(
+          Obstacle::ConstantVelocity(c, Vec2(csv.Number(6), csv.Number(7)), radius, w.bounds));
+    } else if (motion == "replayed") {
+      const double dt = csv.Number(8);
+      if (!(dt > 0.0)) csv.Fail(8, "must be > 0");
+      w.obstacles.push_back(Obstacle::Replayed({c}, dt, radius));  // track filled below
+      replayed.emplace_back(t, static_cast<long>(w.obstacles.size() - 1));
+    } else {
+      csv.Fail(2, "'" + std::string(motion) + "'; expected static, constant_velocity or replayed");
+    }
+  }
+  if (replayed.empty()) return;
+  const std::string tracks_path = dir + "/tracks.csv";
+  CsvReader tracks(tracks_path, {"trajectory", "obstacle", "frame", "x", "y"});
+  std::map<std::pair<long, long>, std::vector<Vec2>> centres;
+  while (tracks.Next()) {
+    auto& track = centres[{tracks.Integer(0), tracks.Integer(1)}];
+    if (tracks.Integer(2) != static_cast<long>(track.size()))
+      tracks.Fail(2, "expected frame " + std::to_string(track.size()));
+    track.emplace_back(tracks.Number(3), tracks.Number(4));
+  }
+  for (const auto& [t, k] : replayed) {
+    auto it = centres.find({t, k});
+    if (it == centres.end())
+      throw DatasetError(tracks_path + ": no track for trajectory " + std::to_string(t) +
+                         " obstacle " + std::to_string(k));
+    Obstacle& o = data->trajectories[t].world.obstacles[k];
+    o = Obstacle::Replayed(std::move(it->second), o.frame_dt(), o.radius());
+  }
+}
+
+void Append(std::string* out, const char* fmt, auto... args) {
+  char buffer[256];
+  const int n = std::snprintf(buffer, sizeof buffer, fmt, args...);
+  out->append(buffer, static_cast<size_t>(n));
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.flush();
+  if (!out) throw std::runtime_error(path + ": cannot write");
+}
+
+const char* MotionName(Obstacle::Motion m) {
+  switch (m) {
+    case Obstacle::Motion::kStatic: return "static";
+    case Obstacle::Motion::kConstantVelocity: return "constant_velocity";
+    case Obstacle::Motion::kReplayed: return "replayed";
+  }
+  return "static";
+}
+
+}  // namespace
+
+Dataset ReadDataset(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw DatasetError(dir + ": no such dataset folder");
+  Dataset data;
+  World world_template;
+  size_t count = 0;
+  data.info = ReadMeta(dir + "/meta.json", &world_template, &count);
+  data.trajectories.resize(count);
+  for (Trajectory& t : data.trajectories) t.world = world_template;
+  ReadStates(dir + "/trajectories.csv", &data);
+  ReadObstacles(dir, &data);
+  return data;
+}
+
+void WriteDataset(const Dataset& data, const std::string& dir, bool overwrite) {
+  if (data.trajectories.empty()) throw std::invalid_argument("WriteDataset: no trajectories");
+  const World& w = data.trajectories.front().world;
+  json meta = {
+      {"format", "glimpse-dataset"},
+      {"version", kFormatVersion},
+      {"scenario", data.info.scenario},
+      {"seed", data.info.seed},
+      {"h", data.info.h},
+      {"max_steps", data.info.max_steps},
+      {"dynamics", data.info.dynamics},
+      {"observation_space", data.info.observation_space},
+      {"policy", data.info.policy},
+      {"truth", data.info.truth},
+      {"noise",
+       {{"sigma", data.info.noise.sigma},
+        {"lapse", data.info.noise.lapse},
+        {"lapse_lower", data.info.noise.lapse_lower},
+        {"lapse_upper", data.info.noise.lapse_upper}}},
+      {"world",
+       {{"bounds", {w.bounds.min.x(), w.bounds.min.y(), w.bounds.max.x(), w.bounds.max.y()}},
+        {"start", {w.start.position.x(), w.start.position.y(), w.start.phi, w.start.psi}},
+        {"goal", {w.goal.x(), w.goal.y()}},
+        {"goal_tolerance", w.goal_tolerance}}},
+      {"trajectories", data.trajectories.size()},
+  };
+  std::string states = "trajectory,step,x,y,phi,psi\n";
+  std::string obstacles = "trajectory,obstacle,motion,x,y,radius,vx,vy,frame_dt\n";
+  std::string tracks = "trajectory,obstacle,frame,x,y\n";
+  bool any_replayed = false;
+  states.reserve(data.num_steps() * 80);
+  for (size_t t = 0; t < data.trajectories.size(); ++t) {
+    const Trajectory& traj = data.trajectories[t];
+    for (size_t k = 0; k < traj.states.size(); ++k) {
+      const AgentState& s = traj.states[k];
+      Append(&states, "%zu,%zu,%.17g,%.17g,%.17g,%.17g\n", t, k, s.position.x(),
+             s.position.y(), s.phi, s.psi);
+    }
+    for (size_t k = 0; k < traj.world.obstacles.size(); ++k) {
+      const Obstacle& o = traj.world.obstacles[k];
+      Append(&obstacles, "%zu,%zu,%s,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t, k,
+             MotionName(o.motion()), o.initial_centre().x(), o.initial_centre().y(),
+             o.radius(), o.velocity().x(), o.velocity().y(), o.frame_dt());
+      if (o.motion() == Obstacle::Motion::kReplayed) {
+        any_replayed = true;
+        for (size_t f = 0; f < o.track().size(); ++f)
+          Append(&tracks, "%zu,%zu,%zu,%.17g,%.17g\n", t, k, f, o.track()[f].x(),
+                 o.track()[f].y());
+      }
+    }
+  }
+  WriteFolderAtomically(
+      dir, overwrite, [](const std::string& d) { return fs::exists(d + "/meta.json"); },
+      [&](const std::string& tmp) {
+        WriteText(tmp + "/meta.json", meta.dump(2) + "\n");
+        WriteText(tmp + "/trajectories.csv", states);
+        WriteText(tmp + "/obstacles.csv", obstacles);
+        if (any_replayed) WriteText(tmp + "/tracks.csv", tracks);
+      });
+}
+
+}  // namespace glimpse
