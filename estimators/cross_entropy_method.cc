@@ -11,6 +11,10 @@
 namespace glimpse {
 namespace {
 
+// Samples are truncated to mean +/- kFocusSigmas std (and the bounds); the box is
+// announced to the objective through EstimationProblem::focus. The mass cut is 2e-9.
+constexpr double kFocusSigmas = 6.0;
+
 struct Sample {
   std::vector<double> x;  // estimated coordinates
   double value = -std::numeric_limits<double>::infinity();
@@ -96,13 +100,27 @@ EstimateResult CrossEntropyMethod::DoEstimate(const EstimationProblem& problem,
                         std::to_string(options.max_evaluations);
       break;
     }
+    std::vector<double> focus_lo(dim), focus_hi(dim);
+    for (size_t k = 0; k < dim; ++k) {
+      focus_lo[k] = std::clamp(mean[k] - kFocusSigmas * std[k], lo[k], hi[k]);
+      focus_hi[k] = std::clamp(mean[k] + kFocusSigmas * std[k], lo[k], hi[k]);
+    }
+    if (problem.focus) {
+      std::vector<double> flo = problem.lower, fhi = problem.upper;
+      for (size_t k = 0; k < dim; ++k) {
+        flo[problem.estimated[k]] = focus_lo[k];
+        fhi[problem.estimated[k]] = focus_hi[k];
+      }
+      problem.focus(flo, fhi);
+    }
     std::vector<Sample> pool = o.elitism ? elites : std::vector<Sample>{};
     for (int s = 0; s < o.population; ++s) {
       Sample p;
       p.x.resize(dim);
       for (size_t k = 0; k < dim; ++k)
         p.x[k] = TruncatedNormal(rng, static_cast<uint32_t>(it), static_cast<uint32_t>(s),
-                                 static_cast<uint32_t>(k), mean[k], std[k], lo[k], hi[k]);
+                                 static_cast<uint32_t>(k), mean[k], std[k], focus_lo[k],
+                                 focus_hi[k]);
       p.value = evaluate(p.x);
       pool.push_back(std::move(p));
     }

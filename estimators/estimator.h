@@ -35,6 +35,10 @@ struct EstimationProblem {
   std::vector<double> lower;       // bounds for every parameter (fixed ones ignored)
   std::vector<double> upper;
   std::vector<double> start;       // full vector: fixed values, and a start for the rest
+  // Optional. An estimator may call focus(lower, upper) (full vectors) to announce
+  // that every later evaluation lies inside that box; the objective may use it to go
+  // faster (the likelihood engine drops candidates that box cannot detect).
+  std::function<void(const std::vector<double>&, const std::vector<double>&)> focus;
 
   // Names the violated constraint: empty bounds, a start outside them, no parameter.
   bool IsValid(std::string* why) const;

@@ -14,6 +14,54 @@ Objective LikelihoodObjective(const TrajectoryLikelihood& engine) {
   };
 }
 
+namespace {
+
+// Evaluates on an engine restricted to the estimator's latest focus box, rebuilt each
+// time some coordinate's width has at least halved; points outside it go to the full
+// engine. Both agree to rounding (TrajectoryLikelihood::Restricted), and the sequence
+// of rebuilds is a function of the estimator's seed, so runs stay reproducible.
+class FocusingObjective {
+ public:
+  explicit FocusingObjective(const TrajectoryLikelihood& full) : full_(full) {}
+
+  ObjectiveValue operator()(const std::vector<double>& params) const {
+    const TrajectoryLikelihood& engine = Inside(params) ? *focused_ : full_;
+    const LikelihoodResult r = engine.Evaluate(params);
+    return {r.log_likelihood, r.standard_error};
+  }
+
+  void Focus(const std::vector<double>& lower, const std::vector<double>& upper) {
+    const TrajectoryLikelihood& current = focused_ ? *focused_ : full_;
+    bool halved = false;
+    for (size_t i = 0; i < lower.size(); ++i) {
+      const double width = current.upper()[i] - current.lower()[i];
+      if (width > 0.0 && upper[i] - lower[i] <= 0.5 * width) halved = true;
+    }
+    if (!halved) return;
+    std::vector<double> lo = lower, hi = upper;
+    for (size_t i = 0; i < lo.size(); ++i) {  // stay inside the full engine's box
+      lo[i] = std::max(lo[i], full_.lower()[i]);
+      hi[i] = std::min(hi[i], full_.upper()[i]);
+    }
+    focused_ = std::make_unique<TrajectoryLikelihood>(full_.Restricted(lo, hi));
+    ++rebuilds_;
+  }
+
+ private:
+  bool Inside(const std::vector<double>& p) const {
+    if (!focused_) return false;
+    for (size_t i = 0; i < p.size(); ++i)
+      if (p[i] < focused_->lower()[i] || p[i] > focused_->upper()[i]) return false;
+    return true;
+  }
+
+  const TrajectoryLikelihood& full_;
+  std::unique_ptr<TrajectoryLikelihood> focused_;
+  int rebuilds_ = 0;
+};
+
+}  // namespace
+
 FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentModel& model,
                               const FitOptions& options) {
   const auto& specs = model.observation->parameters();
@@ -69,7 +117,11 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
                                     options.likelihood);
   fit.setup_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  problem.objective = LikelihoodObjective(engine);
+  auto focusing = std::make_shared<FocusingObjective>(engine);
+  problem.objective = [focusing](const std::vector<double>& p) { return (*focusing)(p); };
+  problem.focus = [focusing](const std::vector<double>& lo, const std::vector<double>& hi) {
+    focusing->Focus(lo, hi);
+  };
   const auto estimator = MakeEstimator(options.estimator);
   fit.estimate = estimator->Estimate(problem, options.estimator_options);
   fit.at_estimate = engine.Evaluate(fit.estimate.params);

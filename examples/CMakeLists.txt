@@ -9,3 +9,6 @@ add_executable(glimpse
 )
 target_link_libraries(glimpse PRIVATE glimpse_estimators CLI11::CLI11 nlohmann_json::nlohmann_json)
 set_target_properties(glimpse PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+add_executable(custom_observation_model custom_observation_model.cc)
+target_link_libraries(custom_observation_model PRIVATE glimpse_estimators)

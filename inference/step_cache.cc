@@ -1,5 +1,6 @@
 #include "inference/step_cache.h"
 
+#include <bit>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -14,6 +15,7 @@ struct LocalCache {
   std::vector<SensedObstacle> candidates;
   std::vector<uint32_t> ids;
   std::vector<double> tables;
+  std::vector<uint16_t> relevant;
   double constant = 0.0;
   int max_candidates = 0;
   size_t live = 0;
@@ -69,7 +71,7 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
   if (!scoring.IsValidForScoring(model.dynamics->action_dim(), &why))
     throw std::invalid_argument("scoring noise: " + why);
   const int K = options.max_table_candidates;
-  if (K < 0 || K > 20) throw std::invalid_argument("max_exact_candidates must be in [0, 20]");
+  if (K < 0 || K > 15) throw std::invalid_argument("max_exact_candidates must be in [0, 15]");
 
   const Scorer score(scoring, model.dynamics->action_dim());
   std::vector<LocalCache> local(data.trajectories.size());
@@ -109,7 +111,7 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
       out.max_candidates = std::max<int>(out.max_candidates, static_cast<int>(all.size()));
       step.log_policy_empty = LogPolicyOf(model, score, x, u, context, {});
       if (static_cast<int>(all.size()) <= K) {
-        step.tabled = 1;
+        const size_t begin = out.tables.size();
         const uint64_t subsets = uint64_t{1} << all.size();
         for (uint64_t mask = 0; mask < subsets; ++mask) {
           detected.clear();
@@ -117,6 +119,16 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
             if ((mask >> b) & 1u) detected.push_back(all[b]);
           out.tables.push_back(LogPolicyOf(model, score, x, u, context, detected));
         }
+        const double* table = &out.tables[begin];
+        const double best = *std::max_element(table, table + subsets);
+        step.relevant_floor = best - kRelevantWindow;
+        std::vector<uint16_t> relevant;
+        for (uint64_t mask = 0; mask < subsets; ++mask)
+          if (table[mask] >= step.relevant_floor) relevant.push_back(static_cast<uint16_t>(mask));
+        std::stable_sort(relevant.begin(), relevant.end(),
+                         [table](uint16_t a, uint16_t b) { return table[a] > table[b]; });
+        step.num_relevant = static_cast<uint16_t>(relevant.size());
+        out.relevant.insert(out.relevant.end(), relevant.begin(), relevant.end());
       } else {
         ++out.live;
       }
@@ -130,6 +142,8 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
     LocalCache& l = local[i];
     cache.trajectory_candidates.push_back(cache.candidates.size());
     cache.trajectory_tables.push_back(cache.log_policy.size());
+    cache.trajectory_relevant.push_back(cache.relevant.size());
+    cache.relevant.insert(cache.relevant.end(), l.relevant.begin(), l.relevant.end());
     cache.steps.insert(cache.steps.end(), l.steps.begin(), l.steps.end());
     cache.candidates.insert(cache.candidates.end(), l.candidates.begin(), l.candidates.end());
     cache.candidate_ids.insert(cache.candidate_ids.end(), l.ids.begin(), l.ids.end());
@@ -143,6 +157,77 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
     std::vector<double>().swap(l.tables);
   }
   return cache;
+}
+
+StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
+                            std::span<const double> lower, std::span<const double> upper) {
+  StepCache out;
+  out.constant = cache.constant;
+  out.num_steps = cache.num_steps;
+  out.steps.reserve(cache.steps.size());
+  out.trajectory_begin.push_back(0);
+  const size_t n = cache.constant.size();
+  for (size_t i = 0; i < n; ++i) {
+    out.trajectory_candidates.push_back(out.candidates.size());
+    out.trajectory_tables.push_back(out.log_policy.size());
+    out.trajectory_relevant.push_back(out.relevant.size());
+    size_t cand = cache.trajectory_candidates[i], table = cache.trajectory_tables[i];
+    size_t rel = cache.trajectory_relevant[i];
+    for (size_t k = cache.trajectory_begin[i]; k < cache.trajectory_begin[i + 1]; ++k) {
+      CachedStep step = cache.steps[k];
+      const size_t nc = step.num_candidates;
+      uint64_t kept = 0;
+      for (size_t b = 0; b < nc; ++b) {
+        if (!model.observation->MayDetect(cache.candidates[cand + b], lower, upper)) continue;
+        kept |= uint64_t{1} << b;
+        out.candidates.push_back(cache.candidates[cand + b]);
+        out.candidate_ids.push_back(cache.candidate_ids[cand + b]);
+      }
+      const int n_kept = std::popcount(kept);
+      const size_t old_table = table, old_rel = rel;
+      if (step.tabled()) table += size_t{1} << nc;
+      rel += step.num_relevant;
+      cand += nc;
+      if (n_kept == 0) {  // constant inside the smaller box
+        out.constant[i] += step.log_policy_empty;
+        continue;
+      }
+      if (step.tabled()) {
+        // Entry j of the new table is the old entry at the kept bits spread out.
+        for (uint64_t j = 0; j < (uint64_t{1} << n_kept); ++j) {
+          uint64_t mask = 0, bits = kept;
+          for (int b = 0; bits; ++b, bits &= bits - 1)
+            if ((j >> b) & 1u) mask |= bits & -bits;
+          out.log_policy.push_back(cache.log_policy[old_table + mask]);
+        }
+        // Relevant subsets that use only kept candidates, compressed to the new bits;
+        // the floor stays, so the exactness condition keeps its meaning.
+        uint16_t count = 0;
+        for (size_t r = old_rel; r < old_rel + step.num_relevant; ++r) {
+          const uint64_t mask = cache.relevant[r];
+          if (mask & ~kept) continue;
+          uint64_t packed = 0, bits = kept;
+          for (int b = 0; bits; ++b, bits &= bits - 1)
+            if (mask & bits & -bits) packed |= uint64_t{1} << b;
+          out.relevant.push_back(static_cast<uint16_t>(packed));
+          ++count;
+        }
+        if (count == 0) {  // none survives: list {}, which is below the floor, so the
+                           // engine always enumerates this step in full
+          out.relevant.push_back(0);
+          count = 1;
+        }
+        step.num_relevant = count;
+      } else {
+        out.live_steps += 1;
+      }
+      step.num_candidates = static_cast<uint16_t>(n_kept);
+      out.max_candidates = std::max(out.max_candidates, n_kept);
+      out.steps.push_back(step);
+    }
+    out.trajectory_begin.push_back(out.steps.size());
+  }
+  return out;
 }
 
 double LiveLogPolicy(const Dataset& data, const AgentModel& model, const ActionNoise& scoring,

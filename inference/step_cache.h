@@ -20,15 +20,25 @@
 
 namespace glimpse::internal {
 
-// 16 bytes: an evaluation streams every cached step, so size is speed. Candidate and
-// table offsets are running sums within a trajectory (trajectory_candidates,
-// trajectory_tables), not stored per step.
+// 24 bytes: an evaluation streams every cached step, so size is speed. Candidate, table
+// and relevant-subset offsets are running sums within a trajectory, not stored.
+//
+// Relevant subsets: with a sharp action noise almost every subset's log pi is hundreds
+// below the best (the action it predicts is not the one taken). A tabled step lists
+// the subsets within kRelevantWindow of its best, best first; the marginal sums over
+// those alone whenever that sum provably dominates everything left out (each unlisted
+// term is below max weight x e^relevant_floor; see SparseLogMarginal) to double
+// precision; otherwise the engine enumerates all subsets.
 struct CachedStep {
   double log_policy_empty = 0.0;  // log pi(u | x, {}): the term when nothing is detectable
+  double relevant_floor = 0.0;    // best log pi of the step minus kRelevantWindow
   uint32_t step = 0;
   uint16_t num_candidates = 0;
-  uint16_t tabled = 0;  // 1: log_policy holds its 2^n table; 0: more than K, evaluated live
+  uint16_t num_relevant = 0;  // > 0: tabled (log_policy holds 2^n entries); 0: live
+  bool tabled() const { return num_relevant > 0; }
 };
+
+inline constexpr double kRelevantWindow = 100.0;
 
 struct StepCache {
   std::vector<CachedStep> steps;        // steps with candidates, grouped by trajectory
@@ -39,7 +49,9 @@ struct StepCache {
   std::vector<size_t> num_steps;         // per trajectory: number of actions
   std::vector<SensedObstacle> candidates;
   std::vector<uint32_t> candidate_ids;   // index of the obstacle in its world
+  std::vector<uint64_t> trajectory_relevant;    // first relevant subset of each trajectory
   std::vector<double> log_policy;        // tables, 2^n entries per tabled step
+  std::vector<uint16_t> relevant;        // relevant subsets of tabled steps, best first
   int max_candidates = 0;
   size_t live_steps = 0;                 // steps with more than K candidates
 
@@ -47,7 +59,7 @@ struct StepCache {
 };
 
 struct StepCacheOptions {
-  int max_table_candidates = 12;  // K: tables up to 2^K entries per step
+  int max_table_candidates = 12;  // K: tables up to 2^K entries per step (K <= 15)
   int threads = 0;
 };
 
@@ -56,6 +68,14 @@ struct StepCacheOptions {
 StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
                          const ActionNoise& scoring, std::span<const double> lower,
                          std::span<const double> upper, const StepCacheOptions& options);
+
+// The cache for a box inside the one `cache` was built for: candidates that cannot be
+// detected anywhere in [lower, upper] are dropped and their tables sliced to the
+// subsets without them; steps left without candidates join the trajectory's constant.
+// Inside the smaller box an evaluation agrees with `cache` to rounding (the constant
+// is summed in another order), and is as deterministic.
+StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
+                            std::span<const double> lower, std::span<const double> upper);
 
 // log pi(u_t | x_t, z) for z = the candidates of `step` whose bit is set in `mask`,
 // computed live (for steps without a table).

@@ -76,6 +76,44 @@ double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_
   return best + std::log(total);
 }
 
+// The same sum over the listed `relevant` subsets only (best first; see CachedStep in
+// step_cache.h), every unlisted subset having log pi < floor. Each unlisted term is
+// then below W e^floor with W = prod_{i in A} max(q_i, 1 - q_i), and there are at most
+// 2^|A| of them; the listed sum is returned only when it exceeds that bound by
+// e^kDominance (so the omission is below double precision), else NaN and the caller
+// enumerates in full.
+inline constexpr double kDominance = 40.0;
+
+template <typename LogPi>
+double SparseLogMarginal(std::span<const double> q, uint64_t active,
+                         std::span<const uint16_t> relevant, double floor, LogPi&& log_pi) {
+  double shift = std::numeric_limits<double>::quiet_NaN(), sum = 0.0;
+  for (const uint16_t s : relevant) {
+    if (s & ~active) continue;
+    double w = 1.0;
+    for (uint64_t bits = active; bits; bits &= bits - 1) {
+      const int i = __builtin_ctzll(bits);
+      w *= ((s >> i) & 1u) ? q[i] : 1.0 - q[i];
+    }
+    if (w == 0.0) continue;
+    const double v = log_pi(uint64_t{s});
+    if (std::isnan(shift)) shift = v;  // the largest allowed term: the list is sorted
+    const double shifted = v - shift;
+    if (shifted > kNegligibleLog) sum += w * std::exp(shifted);
+  }
+  if (std::isnan(shift) || !(sum > kUnderflow)) return std::numeric_limits<double>::quiet_NaN();
+  double log_w_max = 0.0;
+  int n_active = 0;
+  for (uint64_t bits = active; bits; bits &= bits - 1, ++n_active) {
+    const int i = __builtin_ctzll(bits);
+    log_w_max += std::log(std::max(q[i], 1.0 - q[i]));
+  }
+  const double log_sum = shift + std::log(sum);
+  const double omitted_bound = floor + log_w_max + n_active * 0.6931471805599453;
+  if (log_sum < omitted_bound + kDominance) return std::numeric_limits<double>::quiet_NaN();
+  return log_sum;
+}
+
 // Address of draw m of obstacle `id` within a step (see random_stream.h).
 inline uint32_t MarginalDrawIndex(int draw, uint32_t id) {
   return (static_cast<uint32_t>(draw) << 12) | (id & 0xFFFu);

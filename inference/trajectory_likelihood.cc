@@ -2,6 +2,7 @@
 
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "inference/parallel.h"
@@ -67,6 +68,26 @@ TrajectoryLikelihood::TrajectoryLikelihood(std::shared_ptr<const Dataset> data,
   cache_ = internal::BuildStepCache(*data_, model_, scoring_, lower_, upper_, cache_options);
 }
 
+TrajectoryLikelihood TrajectoryLikelihood::Restricted(std::vector<double> lower,
+                                                      std::vector<double> upper) const {
+  const auto& specs = model_.observation->parameters();
+  if (lower.size() != specs.size() || upper.size() != specs.size())
+    throw std::invalid_argument("likelihood: bounds need one entry per parameter");
+  for (size_t i = 0; i < specs.size(); ++i)
+    if (!(lower[i] >= lower_[i] && upper[i] <= upper_[i] && lower[i] <= upper[i]))
+      throw std::invalid_argument("likelihood: restricted box for " + specs[i].name +
+                                  " is not inside the engine's box");
+  TrajectoryLikelihood r;
+  r.data_ = data_;
+  r.model_ = model_;
+  r.lower_ = std::move(lower);
+  r.upper_ = std::move(upper);
+  r.options_ = options_;
+  r.scoring_ = scoring_;
+  r.cache_ = internal::RestrictStepCache(cache_, model_, r.lower_, r.upper_);
+  return r;
+}
+
 LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) const {
   const auto& specs = model_.observation->parameters();
   if (params.size() != specs.size())
@@ -95,6 +116,7 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
     }
     // One batched call for all candidates of the trajectory (they are contiguous).
     size_t cand = cache_.trajectory_candidates[i], table = cache_.trajectory_tables[i];
+    size_t rel = cache_.trajectory_relevant[i];
     const size_t cand_end = i + 1 < n ? cache_.trajectory_candidates[i + 1]
                                       : cache_.candidates.size();
     std::vector<double> q(cand_end - cand);
@@ -107,10 +129,12 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
       const size_t nc = step.num_candidates;
       const std::span<const double> qs(q_next, nc);
       const std::span<const uint32_t> ids(&cache_.candidate_ids[cand], nc);
-      const double* step_table = step.tabled ? &cache_.log_policy[table] : nullptr;
+      const double* step_table = step.tabled() ? &cache_.log_policy[table] : nullptr;
+      const std::span<const uint16_t> relevant(cache_.relevant.data() + rel, step.num_relevant);
       q_next += nc;
       cand += nc;
-      if (step.tabled) table += size_t{1} << nc;
+      rel += step.num_relevant;
+      if (step.tabled()) table += size_t{1} << nc;
 
       uint64_t active = 0;
       for (size_t b = 0; b < nc; ++b) active |= uint64_t{qs[b] > 0.0} << b;
@@ -121,8 +145,7 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
       }
 
       const bool use_mc = options_.force_monte_carlo ||
-                          (!step.tabled && std::popcount(active) > options_.max_exact_candidates);
-      double term;
+                          (!step_table && std::popcount(active) > options_.max_exact_candidates);
       auto marginal = [&](auto&& log_pi) {
         if (!use_mc) return internal::ExactLogMarginal(qs, active, log_pi);
         const auto e = internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
@@ -131,8 +154,15 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
         variance += e.variance;
         return e.log_value;
       };
+      double term;
       if (step_table) {
-        term = marginal([step_table](uint64_t mask) { return step_table[mask]; });
+        auto log_pi = [step_table](uint64_t mask) { return step_table[mask]; };
+        // The listed subsets are worth it only when fewer than the 2^|A| to enumerate.
+        const bool sparse = !use_mc && relevant.size() < (size_t{1} << std::popcount(active));
+        term = !sparse ? std::numeric_limits<double>::quiet_NaN()
+                       : internal::SparseLogMarginal(qs, active, relevant, step.relevant_floor,
+                                                    log_pi);
+        if (std::isnan(term)) term = marginal(log_pi);
       } else {
         term = marginal([&](uint64_t mask) {
           return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);

@@ -71,6 +71,13 @@ class TrajectoryLikelihood {
   // box given at construction.
   LikelihoodResult Evaluate(std::span<const double> params) const;
 
+  // An engine for a smaller box [lower, upper] inside this one, derived from this
+  // engine's cache without touching the dataset again (step_cache.h). Evaluations
+  // inside the smaller box agree to rounding, faster: fewer candidates survive.
+  TrajectoryLikelihood Restricted(std::vector<double> lower, std::vector<double> upper) const;
+
+  const std::vector<double>& lower() const { return lower_; }
+  const std::vector<double>& upper() const { return upper_; }
   const AgentModel& model() const { return model_; }
   const Dataset& data() const { return *data_; }
   const ActionNoise& scoring_noise() const { return scoring_; }
@@ -78,6 +85,7 @@ class TrajectoryLikelihood {
   const LikelihoodOptions& options() const { return options_; }
 
  private:
+  TrajectoryLikelihood() = default;
   std::shared_ptr<const Dataset> data_;
   AgentModel model_;
   std::vector<double> lower_, upper_;

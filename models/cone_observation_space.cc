@@ -8,6 +8,26 @@
 namespace glimpse {
 namespace {
 
+// The exact test of the header without branches: the engine calls this on every
+// candidate of a trajectory at once, and data-dependent branches would mispredict on
+// most of them. Compiled for AVX2 too and picked at load time, since it is the
+// engine's innermost loop.
+__attribute__((target_clones("avx2", "default"))) void ConeWeights(
+    const SensedObstacle* obstacles, size_t n, double r, double c, double s, double* weights) {
+  for (size_t i = 0; i < n; ++i) {
+    const SensedObstacle& o = obstacles[i];
+    const double R = o.radius, cx = o.x, cy = std::abs(double{o.y}), d = o.distance;
+    const double t = cx * c + cy * s;
+    const double ex = cx - r * c, ey = cy - r * s;
+    const bool apex = d <= R;
+    const bool wedge = cx >= d * c;
+    const bool edge = (t > 0.0) & (t <= r) & (std::abs(cy * c - cx * s) <= R);
+    const bool tip = (t > r) & (ex * ex + ey * ey <= R * R);
+    const bool inside = apex | (wedge & (d - R <= r)) | (!wedge & (edge | tip));
+    weights[i] = inside ? 1.0 : 0.0;
+  }
+}
+
 class ConeMembership final : public Membership {
  public:
   ConeMembership(double r_obs, double theta_obs)
@@ -16,23 +36,9 @@ class ConeMembership final : public Membership {
   double Weight(const SensedObstacle& o) const override {
     return ConeContainsDisc(o, r_, cos_, sin_) ? 1.0 : 0.0;
   }
-  // The same test without branches: the engine calls this on every candidate of a
-  // trajectory at once, and data-dependent branches would mispredict on most of them.
   void Weights(std::span<const SensedObstacle> obstacles,
                std::span<double> weights) const override {
-    const double r = r_, c = cos_, s = sin_;
-    for (size_t i = 0; i < obstacles.size(); ++i) {
-      const SensedObstacle& o = obstacles[i];
-      const double R = o.radius, cx = o.x, cy = std::abs(double{o.y}), d = o.distance;
-      const double t = cx * c + cy * s;
-      const double ex = cx - r * c, ey = cy - r * s;
-      const bool apex = d <= R;
-      const bool wedge = cx >= d * c;
-      const bool edge = (t > 0.0) & (t <= r) & (std::abs(cy * c - cx * s) <= R);
-      const bool tip = (t > r) & (ex * ex + ey * ey <= R * R);
-      const bool inside = apex | (wedge & (d - R <= r)) | (!wedge & (edge | tip));
-      weights[i] = inside ? 1.0 : 0.0;
-    }
+    ConeWeights(obstacles.data(), obstacles.size(), r_, cos_, sin_, weights.data());
   }
 
  private:
