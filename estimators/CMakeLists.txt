@@ -1,9 +1,13 @@
 # estimators: CEM (and more), behind one interface.
 add_library(glimpse_estimators
+  bayesian_optimization.cc
+  chained_estimator.cc
   cross_entropy_method.cc
   estimator.cc
   estimator_factory.cc
+  gaussian_process.cc
   observation_fit.cc
+  profile_estimator.cc
 )
 target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(glimpse_estimators PUBLIC glimpse_inference)

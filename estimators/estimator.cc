@@ -70,6 +70,8 @@ EstimateResult Estimator::Estimate(const EstimationProblem& problem,
                                    const EstimatorOptions& options) const {
   std::string why;
   if (!problem.IsValid(&why)) throw std::invalid_argument(name() + ": " + why);
+  if (needs_likelihood() && problem.likelihood == nullptr)
+    throw std::invalid_argument(name() + ": needs the likelihood engine (EstimationProblem::likelihood)");
   if (options.max_evaluations < 1)
     throw std::invalid_argument(name() + ": max_evaluations = " +
                                 std::to_string(options.max_evaluations) + "; must be >= 1");

@@ -17,9 +17,12 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace glimpse {
+
+class TrajectoryLikelihood;
 
 struct ObjectiveValue {
   double value = 0.0;           // log-likelihood; -inf allowed (counted, never thrown)
@@ -39,6 +42,9 @@ struct EstimationProblem {
   // that every later evaluation lies inside that box; the objective may use it to go
   // faster (the likelihood engine drops candidates that box cannot detect).
   std::function<void(const std::vector<double>&, const std::vector<double>&)> focus;
+  // Optional: the likelihood engine behind `objective`, for estimators that exploit
+  // its structure (the exact profile, the smoothed Ceres refinement). Not owned.
+  const TrajectoryLikelihood* likelihood = nullptr;
 
   // Names the violated constraint: empty bounds, a start outside them, no parameter.
   bool IsValid(std::string* why) const;
@@ -88,6 +94,11 @@ struct EstimateResult {
   std::vector<double> params;  // full vector: estimate where estimated, fixed elsewhere
   double log_likelihood = 0.0;
   EstimatorSummary summary;
+  // 95% intervals for the estimated parameters (in `estimated` order) and their
+  // correlation matrix, when computed (see estimators/uncertainty.h); empty otherwise.
+  std::vector<std::pair<double, double>> intervals;
+  std::vector<std::vector<double>> correlation;
+  std::string interval_method;
 };
 
 class Estimator {
@@ -96,6 +107,8 @@ class Estimator {
   virtual std::string name() const = 0;
   virtual bool uses_gradient() const = 0;
   virtual bool tolerates_noise() const = 0;
+  // Whether EstimationProblem::likelihood must be set.
+  virtual bool needs_likelihood() const { return false; }
 
   // Validates the problem and options (throws std::invalid_argument naming the fault),
   // then runs DoEstimate and fills in timing.

@@ -26,34 +26,51 @@ constexpr double kStartMinNugget = 1e-8, kStartMaxNugget = 1e-1;
 // largest diagonal entry of K: a pivot near rounding level (an exact duplicate with
 // no nugget) is as bad as a negative one.
 constexpr double kMinRelativePivot = 1e-12;
-// Starts inside (0, 1) of a bound interval stay this far from its ends, so the logistic
-// map has a usable slope.
-constexpr double kEdgeFraction = 1e-3;
 // L-BFGS settings.
 constexpr int kLbfgsMemory = 6;
-constexpr double kGradientTolerance = 1e-6;
-constexpr double kRelativeDecreaseTolerance = 1e-10;
-constexpr double kMaxStep = 3.0;  // in the unbounded coordinates
+constexpr double kGradientTolerance = 1e-5;
+constexpr double kRelativeDecreaseTolerance = 1e-9;
+constexpr double kMaxStep = 2.0;  // per coordinate and iteration, in log units
 constexpr int kMaxBacktracks = 30;
 constexpr double kArmijo = 1e-4;
+// Points per block in the batch Predict (a 100-point model's block fits in L2).
+constexpr int kPredictBlock = 256;
 
-double Logistic(double u) { return 1.0 / (1.0 + std::exp(-u)); }
-
-// Minimises f (value and gradient) from x by L-BFGS with a backtracking Armijo line
-// search; returns the final value (x updated), or a non-finite value if f(x0) is.
-template <typename F>
-double MinimiseLbfgs(const F& f, Eigen::VectorXd* x, int max_iterations) {
-  Eigen::VectorXd g(x->size());
-  double fx = f(*x, &g);
+// Minimises f (value and gradient) over the box [lo, hi] from x by projected L-BFGS:
+// coordinates at a bound whose gradient pushes outwards are held there, the rest take
+// the L-BFGS direction, and each trial point of the backtracking Armijo line search is
+// clamped into the box. Returns the final value (x updated), or a non-finite value if
+// f(x0) is. Not the full L-BFGS-B of Byrd et al., but converges on a bound in a step.
+// value(x) returns f(x) (+inf where undefined); gradient(g) fills the gradient at the
+// point of the last value call.
+template <typename Value, typename Gradient>
+double MinimiseInBox(const Value& value, const Gradient& gradient, const Eigen::VectorXd& lo,
+                     const Eigen::VectorXd& hi, Eigen::VectorXd* x, int max_iterations,
+                     int* evaluations) {
+  const Eigen::Index n = x->size();
+  *x = x->cwiseMax(lo).cwiseMin(hi);
+  Eigen::VectorXd g(n), g_new(n), x_new(n), pg(n);
+  double fx = value(*x);
+  ++*evaluations;
   if (!std::isfinite(fx)) return fx;
+  gradient(&g);
   std::vector<Eigen::VectorXd> s_hist, y_hist;
   std::vector<double> rho;
-  Eigen::VectorXd x_new, g_new(x->size());
+  auto clear = [&] {
+    s_hist.clear();
+    y_hist.clear();
+    rho.clear();
+  };
   for (int it = 0; it < max_iterations; ++it) {
-    if (g.lpNorm<Eigen::Infinity>() < kGradientTolerance) break;
-    // Two-loop recursion for d = -H g.
+    std::vector<bool> held(n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      held[k] = ((*x)(k) <= lo(k) && g(k) > 0.0) || ((*x)(k) >= hi(k) && g(k) < 0.0);
+      pg(k) = held[k] ? 0.0 : g(k);
+    }
+    if (pg.lpNorm<Eigen::Infinity>() < kGradientTolerance) break;
+    // Two-loop recursion for d = -H pg.
     const int m = static_cast<int>(s_hist.size());
-    Eigen::VectorXd q = g;
+    Eigen::VectorXd q = pg;
     std::vector<double> a(m);
     for (int i = m - 1; i >= 0; --i) {
       a[i] = rho[i] * s_hist[i].dot(q);
@@ -61,28 +78,28 @@ double MinimiseLbfgs(const F& f, Eigen::VectorXd* x, int max_iterations) {
     }
     const double gamma =
         m > 0 ? s_hist.back().dot(y_hist.back()) / y_hist.back().squaredNorm()
-              : 1.0 / std::max(1.0, g.norm());
+              : 1.0 / std::max(1.0, pg.norm());
     Eigen::VectorXd r = gamma * q;
-    for (int i = 0; i < m; ++i) {
-      const double b = rho[i] * y_hist[i].dot(r);
-      r += s_hist[i] * (a[i] - b);
-    }
+    for (int i = 0; i < m; ++i) r += s_hist[i] * (a[i] - rho[i] * y_hist[i].dot(r));
     Eigen::VectorXd d = -r;
-    if (!(g.dot(d) < 0.0)) {  // not a descent direction: restart from steepest descent
-      s_hist.clear();
-      y_hist.clear();
-      rho.clear();
-      d = -g / std::max(1.0, g.norm());
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (held[k]) d(k) = 0.0;
+    if (!(pg.dot(d) < 0.0)) {  // not a descent direction: steepest descent, afresh
+      clear();
+      d = -pg / std::max(1.0, pg.norm());
     }
     const double longest = d.lpNorm<Eigen::Infinity>();
     if (longest > kMaxStep) d *= kMaxStep / longest;
-    const double slope = g.dot(d);
     double t = 1.0, f_new = kInf;
     bool accepted = false;
     for (int ls = 0; ls < kMaxBacktracks; ++ls, t *= 0.5) {
-      x_new = *x + t * d;
-      f_new = f(x_new, &g_new);
-      if (std::isfinite(f_new) && f_new <= fx + kArmijo * t * slope) {
+      x_new = (*x + t * d).cwiseMax(lo).cwiseMin(hi);
+      const double slope = g.dot(x_new - *x);
+      if (!(slope < 0.0)) continue;
+      f_new = value(x_new);
+      ++*evaluations;
+      if (std::isfinite(f_new) && f_new <= fx + kArmijo * slope) {
+        gradient(&g_new);
         accepted = true;
         break;
       }
@@ -239,6 +256,33 @@ bool GaussianProcess::Factorise(const Hyperparameters& h, Factorisation* f) cons
   return false;
 }
 
+void GaussianProcess::Gradient(const Hyperparameters& h, const Factorisation& f,
+                               Eigen::VectorXd* gradient) const {
+  // d log p / d theta = tr((alpha alpha' - K^-1) dK/dtheta) / 2.
+  const int n = size(), d = dim();
+  Eigen::MatrixXd w = -f.llt.solve(Eigen::MatrixXd::Identity(n, n));
+  w.noalias() += f.alpha * f.alpha.transpose();
+  const Eigen::VectorXd inv_l2 = (-2.0 * h.log_length_scales.array()).exp();
+  const double s2 = std::exp(h.log_signal_variance);
+  const double nugget = std::exp(h.log_nugget);
+  Eigen::VectorXd g_len = Eigen::VectorXd::Zero(d);
+  double g_signal_pairs = 0.0;
+  int p = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j, ++p) {
+      const double wij = w(j, i);  // symmetric; each pair counts twice, halved
+      g_signal_pairs += wij * f.k(j, i);
+      const double c = wij * f.pair_c(p);
+      const double* diff = sq_diff_.col(p).data();
+      for (int k = 0; k < d; ++k) g_len(k) += c * diff[k];
+    }
+  gradient->resize(d + 2);
+  gradient->head(d) = g_len.cwiseProduct(inv_l2);
+  const double trace_w = w.diagonal().sum();
+  (*gradient)(d) = 0.5 * s2 * trace_w + g_signal_pairs;
+  (*gradient)(d + 1) = 0.5 * nugget * trace_w;
+}
+
 double GaussianProcess::LogMarginalLikelihood(const Hyperparameters& h,
                                               Eigen::VectorXd* gradient) const {
   if (x_.size() == 0)
@@ -249,31 +293,7 @@ double GaussianProcess::LogMarginalLikelihood(const Hyperparameters& h,
                                 " length scales for dimension " + std::to_string(dim()));
   Factorisation f;
   if (!Factorise(h, &f)) return -kInf;
-  if (gradient != nullptr) {
-    // d log p / d theta = tr((alpha alpha' - K^-1) dK/dtheta) / 2.
-    const int n = size(), d = dim();
-    Eigen::MatrixXd w = -f.llt.solve(Eigen::MatrixXd::Identity(n, n));
-    w.noalias() += f.alpha * f.alpha.transpose();
-    const Eigen::VectorXd inv_l2 = (-2.0 * h.log_length_scales.array()).exp();
-    const double s2 = std::exp(h.log_signal_variance);
-    const double nugget = std::exp(h.log_nugget);
-    Eigen::VectorXd g_len = Eigen::VectorXd::Zero(d);
-    double g_signal_pairs = 0.0;
-    int p = 0;
-    for (int i = 0; i < n; ++i)
-      for (int j = i + 1; j < n; ++j, ++p) {
-        const double wij = w(j, i);  // symmetric; each pair counts twice, halved
-        g_signal_pairs += wij * f.k(j, i);
-        const double c = wij * f.pair_c(p);
-        const double* diff = sq_diff_.col(p).data();
-        for (int k = 0; k < d; ++k) g_len(k) += c * diff[k];
-      }
-    gradient->resize(d + 2);
-    gradient->head(d) = g_len.cwiseProduct(inv_l2);
-    const double trace_w = w.diagonal().sum();
-    (*gradient)(d) = 0.5 * s2 * trace_w + g_signal_pairs;
-    (*gradient)(d + 1) = 0.5 * nugget * trace_w;
-  }
+  if (gradient != nullptr) Gradient(h, f, gradient);
   return f.log_marginal_likelihood;
 }
 
@@ -309,28 +329,12 @@ bool GaussianProcess::Fit(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
   hi(d) = std::log(kMaxSignalVariance);
   lo(d + 1) = std::log(kMinNugget);
   hi(d + 1) = std::log(kMaxNugget);
-  const Eigen::VectorXd width = hi - lo;
 
-  // Starts in the unbounded coordinates u: theta = lo + width * logistic(u).
-  auto to_u = [&](const Eigen::VectorXd& theta) {
-    Eigen::VectorXd u(m);
-    for (int k = 0; k < m; ++k) {
-      const double t =
-          std::clamp((theta(k) - lo(k)) / width(k), kEdgeFraction, 1.0 - kEdgeFraction);
-      u(k) = std::log(t / (1.0 - t));
-    }
-    return u;
-  };
-  auto to_theta = [&](const Eigen::VectorXd& u) {
-    Eigen::VectorXd theta(m);
-    for (int k = 0; k < m; ++k) theta(k) = lo(k) + width(k) * Logistic(u(k));
-    return theta;
-  };
   std::vector<Eigen::VectorXd> starts;
   if (warm_start != nullptr && warm_start->log_length_scales.size() == d &&
       warm_start->AsVector().allFinite())
-    starts.push_back(to_u(warm_start->AsVector()));
-  starts.push_back(to_u(DefaultHyperparameters(d).AsVector()));
+    starts.push_back(warm_start->AsVector());
+  starts.push_back(DefaultHyperparameters(d).AsVector());
   const RandomStream rng(options_.seed, RandomStream::Purpose::kEstimator);
   auto log_uniform = [](double u, double a, double b) {
     return std::log(a) + u * (std::log(b) - std::log(a));
@@ -344,39 +348,43 @@ bool GaussianProcess::Fit(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
       else if (k == d) theta(k) = log_uniform(u, kStartMinSignal, kStartMaxSignal);
       else theta(k) = log_uniform(u, kStartMinNugget, kStartMaxNugget);
     }
-    starts.push_back(to_u(theta));
+    starts.push_back(theta);
   }
 
   // Screen the starts by their marginal likelihood; search from the best few.
   std::vector<double> screen(starts.size());
-  for (size_t s = 0; s < starts.size(); ++s)
-    screen[s] = LogMarginalLikelihood(Hyperparameters::FromVector(to_theta(starts[s])));
+  for (size_t s = 0; s < starts.size(); ++s) {
+    starts[s] = starts[s].cwiseMax(lo).cwiseMin(hi);
+    screen[s] = LogMarginalLikelihood(Hyperparameters::FromVector(starts[s]));
+  }
   std::vector<size_t> order(starts.size());
   std::iota(order.begin(), order.end(), size_t{0});
   std::stable_sort(order.begin(), order.end(),
                    [&](size_t a, size_t b) { return screen[a] > screen[b]; });
 
-  auto negative_lml = [&](const Eigen::VectorXd& u, Eigen::VectorXd* grad_u) {
-    const Eigen::VectorXd theta = to_theta(u);
-    Eigen::VectorXd grad_theta;
-    const double lml = LogMarginalLikelihood(Hyperparameters::FromVector(theta), &grad_theta);
-    if (!std::isfinite(lml)) return kInf;
-    for (int k = 0; k < m; ++k) {
-      const double s = Logistic(u(k));
-      (*grad_u)(k) = -grad_theta(k) * width(k) * s * (1.0 - s);
-    }
-    return -lml;
+  // The negative log marginal likelihood; the gradient reuses the last factorisation.
+  Factorisation last;
+  Hyperparameters last_h;
+  auto value = [&](const Eigen::VectorXd& theta) {
+    last_h = Hyperparameters::FromVector(theta);
+    return Factorise(last_h, &last) ? -last.log_marginal_likelihood : kInf;
+  };
+  auto gradient = [&](Eigen::VectorXd* g) {
+    Gradient(last_h, last, g);
+    *g = -*g;
   };
   double best = -kInf;
   Eigen::VectorXd best_theta;
+  evaluations_ = static_cast<int>(starts.size());
   const int searches = std::min<int>(options_.local_searches, static_cast<int>(order.size()));
   for (int s = 0; s < searches; ++s) {
     if (!std::isfinite(screen[order[s]])) break;
-    Eigen::VectorXd u = starts[order[s]];
-    const double value = -MinimiseLbfgs(negative_lml, &u, options_.max_lbfgs_iterations);
-    if (std::isfinite(value) && value > best) {
-      best = value;
-      best_theta = to_theta(u);
+    Eigen::VectorXd theta = starts[order[s]];
+    const double lml = -MinimiseInBox(value, gradient, lo, hi, &theta,
+                                      options_.max_lbfgs_iterations, &evaluations_);
+    if (std::isfinite(lml) && lml > best) {
+      best = lml;
+      best_theta = theta;
     }
   }
   if (!std::isfinite(best)) return false;
@@ -405,6 +413,31 @@ double GaussianProcess::KernelAt(const double* point, int column) const {
   const double r = std::sqrt(r2);
   return std::exp(hyperparameters_.log_signal_variance - kSqrt5 * r) *
          (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2);
+}
+
+void GaussianProcess::KernelColumns(const Eigen::Ref<const Eigen::MatrixXd>& points,
+                                    Eigen::MatrixXd* ks) const {
+  // Column c holds k(points.row(c), x_i) for every i. Plain loops over local copies:
+  // the compiler keeps the scales in registers.
+  const int n = size(), d = dim(), count = static_cast<int>(points.rows());
+  const double log_s2 = hyperparameters_.log_signal_variance;
+  std::vector<double> point(d);
+  const double* x = x_.data();
+  const double* inv_l2 = inv_l2_.data();
+  for (int c = 0; c < count; ++c) {
+    for (int k = 0; k < d; ++k) point[k] = points(c, k);
+    double* out = ks->col(c).data();
+    for (int i = 0; i < n; ++i) {
+      const double* xi = x + static_cast<Eigen::Index>(i) * d;
+      double r2 = 0.0;
+      for (int k = 0; k < d; ++k) {
+        const double diff = point[k] - xi[k];
+        r2 += diff * diff * inv_l2[k];
+      }
+      const double r = std::sqrt(r2);
+      out[i] = std::exp(log_s2 - kSqrt5 * r) * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2);
+    }
+  }
 }
 
 double GaussianProcess::PredictMean(const Eigen::VectorXd& point) const {
@@ -443,16 +476,21 @@ void GaussianProcess::Predict(const Eigen::MatrixXd& points, Eigen::VectorXd* me
                                 std::to_string(points.cols()) + "; the model has " +
                                 std::to_string(dim()));
   const int n = size(), count = static_cast<int>(points.rows());
-  const Eigen::MatrixXd pt = points.transpose();  // one point per column
-  Eigen::MatrixXd ks(n, count);
-  for (int c = 0; c < count; ++c)
-    for (int i = 0; i < n; ++i) ks(i, c) = KernelAt(pt.col(c).data(), i);
-  *mean = (ks.transpose() * alpha_).array() * y_std_ + y_mean_;
-  if (variance == nullptr) return;
-  llt_.matrixL().solveInPlace(ks);
   const double s2 = std::exp(hyperparameters_.log_signal_variance);
-  *variance = (s2 - ks.colwise().squaredNorm().transpose().array()).max(0.0) *
-              (y_std_ * y_std_);
+  mean->resize(count);
+  if (variance != nullptr) variance->resize(count);
+  // Blocks of kPredictBlock points keep the cross-covariance in cache.
+  Eigen::MatrixXd ks(n, std::min(count, kPredictBlock));
+  for (int first = 0; first < count; first += kPredictBlock) {
+    const int m = std::min(kPredictBlock, count - first);
+    if (ks.cols() != m) ks.resize(n, m);
+    KernelColumns(points.middleRows(first, m), &ks);
+    mean->segment(first, m) = (ks.transpose() * alpha_).array() * y_std_ + y_mean_;
+    if (variance == nullptr) continue;
+    llt_.matrixL().solveInPlace(ks);
+    variance->segment(first, m) =
+        (s2 - ks.colwise().squaredNorm().transpose().array()).max(0.0) * (y_std_ * y_std_);
+  }
 }
 
 }  // namespace glimpse

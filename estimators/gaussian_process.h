@@ -8,8 +8,8 @@
 // s2 (signal variance) and the nugget are in standardised units. The hyperparameters
 // (log l_1..log l_d, log s2, log nugget) maximise the log marginal likelihood
 //   log p(y_s) = -y_s' K^-1 y_s / 2 - log det K / 2 - n log(2 pi) / 2      (natural log)
-// by L-BFGS with analytic gradients from the best few of several starts drawn from a
-// RandomStream, inside fixed bounds (a logistic map keeps each one inside its bounds).
+// by L-BFGS with analytic gradients (projected onto fixed bounds) from the best few of
+// several starts drawn from a RandomStream.
 // When K is not numerically positive definite (duplicated points, a tiny nugget), the
 // Cholesky factorisation is retried with jitter 1e-10, 1e-9, ..., 1e-2 (standardised
 // units) added to the diagonal; repeated points are allowed.
@@ -50,7 +50,7 @@ class GaussianProcess {
   struct Options {
     uint64_t seed = 1;           // the random starts of the hyperparameter search
     int starts = 8;              // random starts, screened by their marginal likelihood
-    int local_searches = 3;      // L-BFGS runs from the best starts (the default start,
+    int local_searches = 2;      // L-BFGS runs from the best starts (the default start,
                                  // and a warm start when given, always compete)
     int max_lbfgs_iterations = 60;  // per local search
 
@@ -113,6 +113,7 @@ class GaussianProcess {
   int dim() const { return static_cast<int>(x_.rows()); }
   const Hyperparameters& hyperparameters() const { return hyperparameters_; }
   double jitter() const { return jitter_; }  // added in the last conditioning
+  int fit_evaluations() const { return evaluations_; }  // likelihoods in the last Fit
   double output_mean() const { return y_mean_; }
   double output_std() const { return y_std_; }
   const Options& options() const { return options_; }
@@ -124,8 +125,14 @@ class GaussianProcess {
   // Builds and factorises K, escalating the jitter; false when no jitter works.
   struct Factorisation;
   bool Factorise(const Hyperparameters& h, Factorisation* f) const;
+  // The gradient of the log marginal likelihood from a successful Factorise(h, &f).
+  void Gradient(const Hyperparameters& h, const Factorisation& f,
+                Eigen::VectorXd* gradient) const;
   // k(point, x_column) at the fitted hyperparameters.
   double KernelAt(const double* point, int column) const;
+  // ks (n x m, sized by the caller): k(points.row(c), x_i) in column c.
+  void KernelColumns(const Eigen::Ref<const Eigen::MatrixXd>& points,
+                     Eigen::MatrixXd* ks) const;
 
   Options options_;
   Eigen::MatrixXd x_;         // d x n: one point per column
@@ -141,6 +148,7 @@ class GaussianProcess {
   Eigen::VectorXd alpha_;     // K^-1 y_s
   Eigen::VectorXd inv_l2_;    // 1 / l_k^2 at the fit
   double jitter_ = 0.0;
+  int evaluations_ = 0;
   double log_marginal_likelihood_ = -std::numeric_limits<double>::infinity();
 };
 

@@ -122,6 +122,7 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   problem.focus = [focusing](const std::vector<double>& lo, const std::vector<double>& hi) {
     focusing->Focus(lo, hi);
   };
+  problem.likelihood = &engine;
   const auto estimator = MakeEstimator(options.estimator);
   fit.estimate = estimator->Estimate(problem, options.estimator_options);
   fit.at_estimate = engine.Evaluate(fit.estimate.params);

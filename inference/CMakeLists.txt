@@ -2,7 +2,9 @@
 add_library(glimpse_inference
   evaluation.cc
   frechet_distance.cc
+  profile_likelihood.cc
   simulator.cc
+  smoothed_likelihood.cc
   step_cache.cc
   trajectory_likelihood.cc
 )

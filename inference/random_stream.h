@@ -1,7 +1,8 @@
 // Counter-based random streams: every draw is addressed, none is sequential.
 //
-// A uniform is a pure function of (seed, purpose, trajectory, step, index), computed
-// by the Philox4x32-10 bijection (Random123, Salmon et al. 2011). Nothing depends on
+// A uniform is a pure function of (seed, purpose, trajectory, step, index, lane),
+// computed by the Philox4x32-10 bijection (Random123, Salmon et al. 2011): the four
+// address words are the counter, and (seed, purpose) mixed by SplitMix64 is the key. Nothing depends on
 // the order in which draws are made, so results are bit-identical for any thread
 // count, and the same draw can be reused across candidate parameters (common random
 // numbers): the Monte Carlo marginal keys its detection draws by obstacle identity, so
@@ -28,27 +29,36 @@ class RandomStream {
     kEstimator = 5,    // estimators' own sampling
   };
 
-  RandomStream(uint64_t seed, Purpose purpose)
-      : key_{{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32)}},
-        purpose_(static_cast<uint32_t>(purpose)) {}
+  RandomStream(uint64_t seed, Purpose purpose) {
+    const uint64_t k = Mix(seed ^ Mix(static_cast<uint64_t>(purpose)));
+    key_ = {{static_cast<uint32_t>(k), static_cast<uint32_t>(k >> 32)}};
+  }
 
   // Four independent uniforms in (0, 1) for one address.
-  std::array<double, 4> Uniforms(uint32_t trajectory, uint32_t step, uint32_t index) const {
-    const r123::Philox4x32::ctr_type counter = {{trajectory, step, index, purpose_}};
+  std::array<double, 4> Uniforms(uint32_t trajectory, uint32_t step, uint32_t index,
+                                 uint32_t lane = 0) const {
+    const r123::Philox4x32::ctr_type counter = {{trajectory, step, index, lane}};
     const auto bits = r123::Philox4x32()(counter, key_);
     std::array<double, 4> out;
     for (int i = 0; i < 4; ++i) out[i] = (static_cast<double>(bits[i]) + 0.5) * kTwoToMinus32;
     return out;
   }
 
-  double Uniform(uint32_t trajectory, uint32_t step, uint32_t index) const {
-    return Uniforms(trajectory, step, index)[0];
+  double Uniform(uint32_t trajectory, uint32_t step, uint32_t index, uint32_t lane = 0) const {
+    return Uniforms(trajectory, step, index, lane)[0];
   }
 
  private:
+  // SplitMix64's finaliser: distinct (seed, purpose) pairs give unrelated keys.
+  static uint64_t Mix(uint64_t z) {
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+
   static constexpr double kTwoToMinus32 = 1.0 / 4294967296.0;
   r123::Philox4x32::key_type key_;
-  uint32_t purpose_;
 };
 
 }  // namespace glimpse

@@ -114,11 +114,6 @@ double SparseLogMarginal(std::span<const double> q, uint64_t active,
   return log_sum;
 }
 
-// Address of draw m of obstacle `id` within a step (see random_stream.h).
-inline uint32_t MarginalDrawIndex(int draw, uint32_t id) {
-  return (static_cast<uint32_t>(draw) << 12) | (id & 0xFFFu);
-}
-
 template <typename LogPi>
 StepEstimate MonteCarloLogMarginal(std::span<const double> q, std::span<const uint32_t> ids,
                                    uint64_t active, int draws, const RandomStream& stream,
@@ -129,7 +124,7 @@ StepEstimate MonteCarloLogMarginal(std::span<const double> q, std::span<const ui
     uint64_t mask = 0;
     for (uint64_t bits = active; bits; bits &= bits - 1) {
       const int i = __builtin_ctzll(bits);
-      if (stream.Uniform(trajectory, step, MarginalDrawIndex(d, ids[i])) < q[i])
+      if (stream.Uniform(trajectory, step, static_cast<uint32_t>(d), ids[i]) < q[i])
         mask |= uint64_t{1} << i;
     }
     values[d] = log_pi(mask);

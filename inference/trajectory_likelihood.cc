@@ -7,6 +7,7 @@
 
 #include "inference/parallel.h"
 #include "inference/random_stream.h"
+#include "inference/step_term.h"
 #include "inference/subset_marginal.h"
 
 namespace glimpse {
@@ -38,8 +39,13 @@ std::string LikelihoodResult::method() const {
 
 ActionNoise ResolveScoringNoise(const Dataset& data, const ActionNoise& requested) {
   if (!requested.IsNoiseFree()) return requested;
-  if (!data.info.noise.IsNoiseFree() && data.info.noise.sigma[0] > 0.0) return data.info.noise;
-  return DefaultScoringNoise();
+  // The dataset's own noise, with the default standing in for any entry it left at 0
+  // (an entry generated without noise still needs a density to be scored).
+  ActionNoise noise = data.info.noise;
+  const ActionNoise fallback = DefaultScoringNoise();
+  for (int k = 0; k < 3; ++k)
+    if (!(noise.sigma[k] > 0.0)) noise.sigma[k] = fallback.sigma[k];
+  return noise;
 }
 
 TrajectoryLikelihood::TrajectoryLikelihood(std::shared_ptr<const Dataset> data,
@@ -146,27 +152,22 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
 
       const bool use_mc = options_.force_monte_carlo ||
                           (!step_table && std::popcount(active) > options_.max_exact_candidates);
-      auto marginal = [&](auto&& log_pi) {
-        if (!use_mc) return internal::ExactLogMarginal(qs, active, log_pi);
-        const auto e = internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
-                                                       stream, static_cast<uint32_t>(i),
-                                                       step.step, log_pi);
-        variance += e.variance;
-        return e.log_value;
+      auto live = [&](uint64_t mask) {
+        return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);
       };
+      auto table_entry = [step_table](uint64_t mask) { return step_table[mask]; };
       double term;
-      if (step_table) {
-        auto log_pi = [step_table](uint64_t mask) { return step_table[mask]; };
-        // The listed subsets are worth it only when fewer than the 2^|A| to enumerate.
-        const bool sparse = !use_mc && relevant.size() < (size_t{1} << std::popcount(active));
-        term = !sparse ? std::numeric_limits<double>::quiet_NaN()
-                       : internal::SparseLogMarginal(qs, active, relevant, step.relevant_floor,
-                                                    log_pi);
-        if (std::isnan(term)) term = marginal(log_pi);
+      if (!use_mc) {
+        term = internal::ExactStepTerm({i, &step, ids, step_table, relevant}, qs, active, live);
       } else {
-        term = marginal([&](uint64_t mask) {
-          return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);
-        });
+        const auto e = step_table
+            ? internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
+                                              stream, static_cast<uint32_t>(i), step.step,
+                                              table_entry)
+            : internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
+                                              stream, static_cast<uint32_t>(i), step.step, live);
+        term = e.log_value;
+        variance += e.variance;
       }
       (use_mc ? mc[i] : exact[i]) += 1;
       if (!std::isfinite(term)) ++bad[i];

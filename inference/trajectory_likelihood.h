@@ -39,8 +39,8 @@ struct LikelihoodOptions {
   bool force_monte_carlo = false;  // Monte Carlo on every step with a candidate
   uint64_t seed = 0;               // addresses the Monte Carlo draws
   int threads = 0;                 // 0: all hardware threads
-  // Scoring noise; unset (all sigma 0) means: the dataset's noise if it has any, else
-  // DefaultScoringNoise().
+  // Scoring noise; unset (all sigma 0) means: the dataset's noise, with
+  // DefaultScoringNoise()'s sigma for every entry the dataset left at 0.
   ActionNoise scoring_noise;
 
   bool IsValid(std::string* why) const;

@@ -14,3 +14,5 @@ add_library(glimpse_models
 )
 target_include_directories(glimpse_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(glimpse_models PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
+# Jets only (header-only use of Ceres in the smoothed cone).
+target_include_directories(glimpse_models PRIVATE ${CERES_INCLUDE_DIRS})

@@ -1,5 +1,9 @@
 #include "models/cone_observation_space.h"
 
+#include <ceres/jet.h>
+
+#include <algorithm>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -75,6 +79,45 @@ bool ConeObservationSpace::MayIntersect(const SensedObstacle& obstacle,
     last_sin = std::sin(last_theta);
   }
   return ConeContainsDisc(obstacle, upper[0], last_cos, last_sin);
+}
+
+std::optional<double> ConeObservationSpace::MembershipThreshold(
+    const SensedObstacle& o, int index, std::span<const double> params) const {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double R = o.radius, cx = o.x, cy = std::abs(double{o.y}), d = o.distance;
+  if (d <= R) return -kInf;
+  const double beta = std::atan2(cy, cx);  // in [0, pi]
+  if (index == 0) {
+    const double theta = params[1], c = std::cos(theta), s = std::sin(theta);
+    if (cx >= d * c) return d - R;
+    const double t = cx * c + cy * s, dist = std::abs(cy * c - cx * s);
+    if (t <= 0.0 || dist > R) return kInf;
+    return std::max(0.0, t - std::sqrt(R * R - dist * dist));
+  }
+  if (index == 1) {
+    const double r = params[0];
+    if (d - R > r) return kInf;
+    // Largest angular offset beyond the edge at which a sector of range r still
+    // touches the disc: tangency if the tangent point is in range, else the tip.
+    const double tangent = std::sqrt(d * d - R * R);
+    const double offset = tangent <= r
+                              ? std::asin(R / d)
+                              : std::acos(std::clamp((d * d + r * r - R * R) / (2 * d * r), -1.0, 1.0));
+    return std::max(0.0, beta - offset);
+  }
+  return std::nullopt;
+}
+
+bool ConeObservationSpace::SmoothWeight(const SensedObstacle& o, std::span<const double> params,
+                                        double temperature, double* weight,
+                                        std::span<double> gradient) const {
+  using Jet = ceres::Jet<double, 2>;
+  const Jet r(params[0], 0), theta(params[1], 1);
+  const Jet m = SmoothConeMembership(o, r, theta, 100.0 * temperature, temperature);
+  *weight = m.a;
+  gradient[0] = m.v[0];
+  gradient[1] = m.v[1];
+  return true;
 }
 
 std::unique_ptr<Membership> ConeObservationSpace::Bind(

@@ -41,12 +41,39 @@ bool ConeContainsDisc(const SensedObstacle& o, const T& r_obs, const T& cos_thet
   return ex * ex + ey * ey <= T(R * R);
 }
 
+// Smoothed membership: the product of a sigmoid in range and one in angle,
+//   s((r_obs - (d - R)) / tau_r) * s((theta_obs - (beta - asin(R / d))) / tau_theta),
+// s the logistic function: the disc's entry range along its bearing and its tangent
+// half-angle, softened. It equals the exact test away from the cone's corners and
+// tends to it as the temperatures go to 0. Templated so Ceres Jets carry derivatives.
+template <typename T>
+T SmoothConeMembership(const SensedObstacle& o, const T& r_obs, const T& theta_obs,
+                       double tau_r, double tau_theta) {
+  using std::exp;
+  const double R = o.radius, d = o.distance;
+  if (d <= R) return T(1.0);
+  const double beta = std::atan2(std::abs(double{o.y}), double{o.x});
+  const double entry_angle = beta - std::asin(R / d);
+  const T a = (r_obs - T(d - R)) / T(tau_r), b = (theta_obs - T(entry_angle)) / T(tau_theta);
+  return T(1.0) / ((T(1.0) + exp(-a)) * (T(1.0) + exp(-b)));
+}
+
 class ConeObservationSpace final : public ObservationSpace {
  public:
   std::vector<ParameterSpec> parameters() const override;
   bool MayIntersect(const SensedObstacle& obstacle, std::span<const double> lower,
                     std::span<const double> upper) const override;
   std::unique_ptr<Membership> Bind(std::span<const double> params) const override;
+  // Index 0 (r_obs, theta_obs fixed): the range at which the disc first touches the
+  // cone; index 1 (theta_obs, r_obs fixed): the half-angle. Both follow from the exact
+  // test above and agree with it at the threshold itself (members from it on).
+  std::optional<double> MembershipThreshold(const SensedObstacle& obstacle, int index,
+                                            std::span<const double> params) const override;
+  // temperature t: tau_r = t * 100 world units, tau_theta = t rad (t = 0.01: 1 unit,
+  // 0.01 rad).
+  bool SmoothWeight(const SensedObstacle& obstacle, std::span<const double> params,
+                    double temperature, double* weight,
+                    std::span<double> gradient) const override;
   std::string name() const override { return "cone"; }
 };
 

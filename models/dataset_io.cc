@@ -91,7 +91,10 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   info.seed = seed.get<uint64_t>();
   info.h = meta.Number("h");
   if (!(info.h > 0.0)) meta.Fail("h", "must be > 0");
-  info.max_steps = static_cast<int>(meta.Number("max_steps"));
+  const double max_steps = meta.Number("max_steps");
+  if (!(max_steps >= 1.0 && max_steps <= 1e9) || max_steps != std::floor(max_steps))
+    meta.Fail("max_steps", "must be an integer in [1, 1e9]");
+  info.max_steps = static_cast<int>(max_steps);
   info.dynamics = meta.Text("dynamics");
   info.observation_space = meta.Text("observation_space");
   info.policy = meta.Text("policy");

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -46,6 +47,28 @@ class ObservationModel {
   // Conservative candidate test over the box [lower, upper] of all parameters.
   bool MayDetect(const SensedObstacle& o, std::span<const double> lower,
                  std::span<const double> upper) const;
+
+  // The space's MembershipThreshold for a space parameter; none for p_obs.
+  std::optional<double> MembershipThreshold(const SensedObstacle& o, int index,
+                                            std::span<const double> params) const {
+    if (index < 0 || index + 1 >= static_cast<int>(parameters_.size())) return std::nullopt;
+    return space_->MembershipThreshold(o, index, params.first(parameters_.size() - 1));
+  }
+
+  // Smooth detection probability q = p_obs * smooth membership and its gradient with
+  // respect to all parameters (p_obs last); false if the space has no smooth form.
+  bool SmoothProbability(const SensedObstacle& o, std::span<const double> params,
+                         double temperature, double* q, std::span<double> gradient) const {
+    const size_t n = parameters_.size() - 1;
+    double w = 0.0;
+    if (!space_->SmoothWeight(o, params.first(n), temperature, &w, gradient.first(n)))
+      return false;
+    const double p_obs = params[n];
+    for (size_t i = 0; i < n; ++i) gradient[i] *= p_obs;
+    gradient[n] = w;
+    *q = p_obs * w;
+    return true;
+  }
 
   // Throws std::invalid_argument naming the parameter when a value is out of range.
   std::unique_ptr<DetectionFunction> Bind(std::span<const double> params) const;

@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -67,6 +68,26 @@ class ObservationSpace {
                             std::span<const double> upper) const = 0;
   // Essential: fix the parameters. Throws std::invalid_argument on values it rejects.
   virtual std::unique_ptr<Membership> Bind(std::span<const double> params) const = 0;
+
+  // Optional: for a 0/1 membership that is non-decreasing in parameter `index` with
+  // the others at `params`, the value from which the obstacle is a member (-inf:
+  // always, +inf: never). The exact profile (inference/profile_likelihood.h) needs it;
+  // the default says the space has no such threshold.
+  virtual std::optional<double> MembershipThreshold(const SensedObstacle& /*obstacle*/,
+                                                    int /*index*/,
+                                                    std::span<const double> /*params*/) const {
+    return std::nullopt;
+  }
+
+  // Optional: a smooth stand-in for the membership at temperature `temperature` (in
+  // units of each parameter's scale; -> the hard membership as it goes to 0), with its
+  // gradient with respect to the parameters. The Ceres refinement needs it; the
+  // default says the space has none.
+  virtual bool SmoothWeight(const SensedObstacle& /*obstacle*/, std::span<const double> /*params*/,
+                            double /*temperature*/, double* /*weight*/,
+                            std::span<double> /*gradient*/) const {
+    return false;
+  }
 
   virtual std::string name() const = 0;
 };

@@ -1,1 +1,16 @@
-# placeholder until targets land
+# One test executable from every *_test.cc under test/, mirroring the library layout
+# (test/models/x_test.cc tests models/x.h).
+file(GLOB_RECURSE GLIMPSE_TEST_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+
+add_executable(glimpse_tests ${GLIMPSE_TEST_SOURCES})
+target_include_directories(glimpse_tests PRIVATE ${PROJECT_SOURCE_DIR})
+# gmock for the matchers (HasSubstr) that check error messages.
+target_link_libraries(glimpse_tests PRIVATE glimpse_estimators GTest::gmock GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
+# End-to-end tests (test/examples/) run the command line binary.
+add_dependencies(glimpse_tests glimpse)
+target_compile_definitions(glimpse_tests PRIVATE GLIMPSE_CLI="$<TARGET_FILE:glimpse>")
+
+include(GoogleTest)
+gtest_discover_tests(glimpse_tests DISCOVERY_TIMEOUT 60)

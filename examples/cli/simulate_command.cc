@@ -1,5 +1,6 @@
 // glimpse simulate: writes a dataset folder (models/dataset_io.h).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "examples/cli/cli_common.h"
@@ -49,6 +50,9 @@ void AddSimulateCommand(CLI::App& app) {
     s.noise.lapse = args->lapse;
     if (args->sigma_v < 0 || args->sigma_omega < 0 || !(args->lapse >= 0 && args->lapse < 1))
       throw std::invalid_argument("noise: sigmas must be >= 0 and lapse in [0, 1)");
+    // Fail before the work, not after it.
+    if (std::filesystem::exists(args->out) && !args->force)
+      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
     SimulationOptions options;
     options.seed = args->seed;
     options.threads = args->threads;

@@ -1,0 +1,449 @@
+#include "estimators/bayesian_optimization.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+namespace glimpse {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kSqrt2 = 1.41421356237309504880;
+constexpr double kHalfLog2Pi = 0.91893853320467274178;  // log(2 pi) / 2
+constexpr double kSqrtHalfPi = 1.25331413731550025121;  // sqrt(pi / 2)
+// Below z = -kSeriesThreshold the EI factor uses the asymptotic series; there its
+// terms shrink by (2k + 1) / z^2 <= 1 / 40 each, so kSeriesTerms reach 1e-16.
+constexpr double kSeriesThreshold = 25.0;
+constexpr int kSeriesTerms = 12;
+
+// Addresses (the "trajectory" field) of the estimator's draws in the kEstimator stream;
+// the GP's starts use their own (gaussian_process.cc).
+constexpr uint32_t kDesignStream = 0x424F0001u;     // "BO" 1: the initial design
+constexpr uint32_t kCandidateStream = 0x424F0002u;  // candidates, block = iteration
+constexpr uint32_t kFallbackStream = 0x424F0003u;   // uniform points while none is finite
+
+// Compass searches stop when the step falls below this (unit box).
+constexpr double kMinPatternStep = 1e-6;
+
+// Maximises f over the unit box from x (value fx) by compass search: try +-step along
+// each axis, move on the first improvement, halve the step when none improves.
+template <typename F>
+double CompassSearch(const F& f, Eigen::VectorXd* x, double fx, double step,
+                     int max_evaluations) {
+  const int d = static_cast<int>(x->size());
+  Eigen::VectorXd y(d);
+  int evaluations = 0;
+  while (step >= kMinPatternStep && evaluations < max_evaluations) {
+    bool improved = false;
+    for (int k = 0; k < d && !improved && evaluations < max_evaluations; ++k)
+      for (const double sign : {1.0, -1.0}) {
+        const double v = std::clamp((*x)(k) + sign * step, 0.0, 1.0);
+        if (v == (*x)(k)) continue;
+        y = *x;
+        y(k) = v;
+        const double fy = f(y);
+        ++evaluations;
+        if (fy > fx) {
+          *x = y;
+          fx = fy;
+          improved = true;
+          break;
+        }
+        if (evaluations >= max_evaluations) break;
+      }
+    if (!improved) step *= 0.5;
+  }
+  return fx;
+}
+
+std::string Format(const char* format, double a, double b = 0.0) {
+  char buffer[160];
+  std::snprintf(buffer, sizeof buffer, format, a, b);
+  return buffer;
+}
+
+}  // namespace
+
+namespace internal {
+
+double LogExpectedImprovementFactor(double z) {
+  if (std::isnan(z)) return z;
+  if (z > -1.0) {
+    const double cdf = 0.5 * std::erfc(-z / kSqrt2);
+    const double pdf = std::exp(-0.5 * z * z - kHalfLog2Pi);
+    return std::log(z * cdf + pdf);
+  }
+  // z Phi(z) + phi(z) = phi(z) (1 - t R(t)), t = -z, R(t) = Phi(-t) / phi(t) (Mills).
+  const double t = -z;
+  double log_one_minus_tr;
+  if (t <= kSeriesThreshold) {
+    const double x = t / kSqrt2;
+    const double mills = kSqrtHalfPi * std::exp(x * x) * std::erfc(x);  // erfcx form
+    log_one_minus_tr = std::log1p(-t * mills);
+  } else {
+    // 1 - t R(t) = 1/t^2 - 3/t^4 + 15/t^6 - ... = (1/t^2)(1 - 3/t^2 + 15/t^4 - ...).
+    const double inv_t2 = 1.0 / (t * t);
+    double sum = 0.0, term = 1.0;
+    for (int k = 1; k <= kSeriesTerms; ++k) {
+      sum += term;
+      term *= -(2.0 * k + 1.0) * inv_t2;
+    }
+    log_one_minus_tr = -2.0 * std::log(t) + std::log(sum);
+  }
+  return -0.5 * z * z - kHalfLog2Pi + log_one_minus_tr;
+}
+
+double LogExpectedImprovement(double mean, double sd, double incumbent) {
+  if (!(sd > 0.0)) {
+    const double gain = mean - incumbent;
+    return gain > 0.0 ? std::log(gain) : -kInf;
+  }
+  return std::log(sd) + LogExpectedImprovementFactor((mean - incumbent) / sd);
+}
+
+Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_t block,
+                               int m, int d) {
+  Eigen::MatrixXd u(m, d);
+  std::vector<std::pair<double, int>> keys(m);
+  std::vector<double> offset(m);
+  for (int k = 0; k < d; ++k) {
+    for (int i = 0; i < m; ++i) {
+      const auto draw = rng.Uniforms(stream, block, static_cast<uint32_t>(k * m + i));
+      keys[i] = {draw[0], i};
+      offset[i] = draw[1];
+    }
+    std::sort(keys.begin(), keys.end());  // a random permutation of the strata
+    for (int r = 0; r < m; ++r) {
+      const int i = keys[r].second;
+      u(i, k) = (r + offset[i]) / m;
+    }
+  }
+  return u;
+}
+
+std::optional<Proposal> ProposeNext(const BayesianOptimization::Options& o,
+                                    const RandomStream& rng, uint32_t iteration,
+                                    const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
+                                    const Eigen::VectorXd& noise_var,
+                                    const Eigen::VectorXd* previous_recommendation,
+                                    GaussianProcess* gp) {
+  const int d = static_cast<int>(x.cols());
+  std::optional<GaussianProcess::Hyperparameters> warm;
+  if (gp->fitted() && gp->dim() == d) warm = gp->hyperparameters();
+  if (!gp->Fit(x, y, noise_var, warm ? &*warm : nullptr)) return std::nullopt;
+  const double out_std = gp->output_std();
+  const double step = std::min(0.1, 0.5 * std::pow(o.candidates, -1.0 / d));
+
+  const Eigen::MatrixXd candidates = LatinHypercube(rng, kCandidateStream, iteration,
+                                                    o.candidates, d);
+  Eigen::VectorXd c_mean, c_var, x_mean;
+  gp->Predict(candidates, &c_mean, &c_var);
+  gp->Predict(x, &x_mean, nullptr);
+
+  // The recommendation: the best posterior mean over the evaluated points, the
+  // candidates and the previous recommendation, refined.
+  Proposal p;
+  Eigen::Index i_best = 0, c_best = 0;
+  const double incumbent = x_mean.maxCoeff(&i_best);
+  p.recommendation = x.row(i_best).transpose();
+  p.recommendation_mean = incumbent;
+  if (c_mean.maxCoeff(&c_best) > p.recommendation_mean) {
+    p.recommendation = candidates.row(c_best).transpose();
+    p.recommendation_mean = c_mean(c_best);
+  }
+  if (previous_recommendation != nullptr && previous_recommendation->size() == d) {
+    const double m = gp->PredictMean(*previous_recommendation);
+    if (m > p.recommendation_mean) {
+      p.recommendation = *previous_recommendation;
+      p.recommendation_mean = m;
+    }
+  }
+  p.recommendation_mean =
+      CompassSearch([&](const Eigen::VectorXd& u) { return gp->PredictMean(u); },
+                    &p.recommendation, p.recommendation_mean, step, o.refine_evaluations);
+
+  // The acquisition, in standardised units.
+  const bool ei = o.acquisition == BayesianOptimization::Acquisition::kExpectedImprovement;
+  const double log_out_std = std::log(out_std);
+  auto log_ei = [&](double mean, double var) {
+    return LogExpectedImprovement(mean, std::sqrt(var), incumbent) - log_out_std;
+  };
+  auto acquisition = [&](double mean, double var) {
+    return ei ? log_ei(mean, var) : (mean + o.kappa * std::sqrt(var)) / out_std;
+  };
+  const int count = static_cast<int>(candidates.rows());
+  std::vector<double> score(count);
+  p.log_max_ei = -kInf;
+  for (int c = 0; c < count; ++c) {
+    score[c] = acquisition(c_mean(c), c_var(c));
+    p.log_max_ei = std::max(p.log_max_ei, ei ? score[c] : log_ei(c_mean(c), c_var(c)));
+  }
+  std::vector<int> order(count);
+  std::iota(order.begin(), order.end(), 0);
+  const int refined = std::min(o.refine_candidates, count);
+  std::partial_sort(order.begin(), order.begin() + std::max(refined, 1), order.end(),
+                    [&](int a, int b) {
+                      return score[a] > score[b] || (score[a] == score[b] && a < b);
+                    });
+  p.next = candidates.row(order[0]).transpose();
+  double next_score = score[order[0]];
+  for (int r = 0; r < refined; ++r) {
+    Eigen::VectorXd u = candidates.row(order[r]).transpose();
+    const double s = CompassSearch(
+        [&](const Eigen::VectorXd& v) {
+          const GaussianProcess::Prediction q = gp->Predict(v);
+          return acquisition(q.mean, q.variance);
+        },
+        &u, score[order[r]], step, o.refine_evaluations);
+    if (s > next_score) {
+      next_score = s;
+      p.next = u;
+    }
+  }
+  if (ei) {
+    p.log_max_ei = std::max(p.log_max_ei, next_score);
+  } else {
+    const GaussianProcess::Prediction q = gp->Predict(p.next);
+    p.log_max_ei = std::max(p.log_max_ei, log_ei(q.mean, q.variance));
+  }
+  return p;
+}
+
+}  // namespace internal
+
+bool BayesianOptimization::Options::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& m) { return *why = m, false; };
+  auto integer = [](const char* name, int v, const char* rule) {
+    return std::string(name) + " = " + std::to_string(v) + "; " + rule;
+  };
+  if (initial_points < 0)
+    return fail(integer("initial_points", initial_points, "must be >= 0 (0: 2 dim + 2)"));
+  if (max_iterations < 0)
+    return fail(integer("max_iterations", max_iterations, "must be >= 0"));
+  if (acquisition != Acquisition::kExpectedImprovement &&
+      acquisition != Acquisition::kUpperConfidenceBound)
+    return fail(integer("acquisition", static_cast<int>(acquisition),
+                        "must be kExpectedImprovement or kUpperConfidenceBound"));
+  if (!(std::isfinite(kappa) && kappa >= 0.0))
+    return fail(Format("kappa = %g; must be finite and >= 0", kappa));
+  if (candidates < 1) return fail(integer("candidates", candidates, "must be >= 1"));
+  if (refine_candidates < 0)
+    return fail(integer("refine_candidates", refine_candidates, "must be >= 0"));
+  if (refine_evaluations < 0)
+    return fail(integer("refine_evaluations", refine_evaluations, "must be >= 0"));
+  if (!(std::isfinite(ei_tolerance) && ei_tolerance >= 0.0))
+    return fail(Format("ei_tolerance = %g; must be finite and >= 0 (0: never stop on EI)",
+                       ei_tolerance));
+  if (stall_iterations < 0)
+    return fail(integer("stall_iterations", stall_iterations, "must be >= 0 (0: never)"));
+  if (!(stall_tolerance > 0.0 && stall_tolerance < 1.0))
+    return fail(Format("stall_tolerance = %g; must be in (0, 1)", stall_tolerance));
+  if (!(std::isfinite(non_finite_margin) && non_finite_margin > 0.0))
+    return fail(Format("non_finite_margin = %g; must be finite and > 0", non_finite_margin));
+  if (hyperparameter_starts < 0)
+    return fail(integer("hyperparameter_starts", hyperparameter_starts, "must be >= 0"));
+  if (hyperparameter_searches < 1)
+    return fail(integer("hyperparameter_searches", hyperparameter_searches, "must be >= 1"));
+  return true;
+}
+
+BayesianOptimization::Options BayesianOptimization::Options::Paper() {
+  Options o;
+  o.acquisition = Acquisition::kUpperConfidenceBound;
+  o.kappa = 2.576;
+  o.initial_points = 4;
+  o.max_iterations = 45;
+  o.ei_tolerance = 0.0;
+  o.stall_iterations = 0;
+  return o;
+}
+
+EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem,
+                                                const EstimatorOptions& options) const {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("bo: " + why);
+  const Options& o = options_;
+  const int d = static_cast<int>(problem.estimated.size());
+  const RandomStream rng(options.seed, RandomStream::Purpose::kEstimator);
+  Eigen::VectorXd lo(d), width(d);
+  for (int k = 0; k < d; ++k) {
+    lo(k) = problem.lower[problem.estimated[k]];
+    width(k) = problem.upper[problem.estimated[k]] - lo(k);
+  }
+  auto estimated = [&](const Eigen::VectorXd& u) {  // unit box -> estimated parameters
+    std::vector<double> v(d);
+    for (int k = 0; k < d; ++k)
+      v[k] = std::clamp(lo(k) + u(k) * width(k), lo(k), lo(k) + width(k));
+    return v;
+  };
+  auto full = [&](const Eigen::VectorXd& u) {
+    std::vector<double> p = problem.start;
+    const std::vector<double> v = estimated(u);
+    for (int k = 0; k < d; ++k) p[problem.estimated[k]] = v[k];
+    return p;
+  };
+
+  EstimateResult result;
+  EstimatorSummary& summary = result.summary;
+  std::vector<Eigen::VectorXd> points;  // unit box
+  std::vector<double> values, noise;    // -inf for a non-finite value; se^2
+  auto evaluate = [&](const Eigen::VectorXd& u) {
+    const ObjectiveValue v = problem.objective(full(u));
+    ++summary.evaluations;
+    const bool finite = std::isfinite(v.value);
+    if (!finite) ++summary.non_finite_evaluations;
+    const double se = std::isfinite(v.standard_error) ? std::abs(v.standard_error) : 0.0;
+    return std::make_pair(finite ? v.value : -kInf, se * se);
+  };
+  auto observe = [&](const Eigen::VectorXd& u) {
+    const auto [value, var] = evaluate(u);
+    points.push_back(u);
+    values.push_back(value);
+    noise.push_back(var);
+    return value;
+  };
+
+  // 1. The design: the start, then a Latin hypercube. One evaluation is kept for the
+  // recommendation whenever the budget allows.
+  const int budget = options.max_evaluations >= 2 ? options.max_evaluations - 1 : 1;
+  const int design = std::min(o.initial_points > 0 ? o.initial_points : 2 * d + 2, budget);
+  Eigen::VectorXd u_start(d);
+  for (int k = 0; k < d; ++k)
+    u_start(k) = (problem.start[problem.estimated[k]] - lo(k)) / width(k);
+  summary.initial_value = observe(u_start);
+  const Eigen::MatrixXd lhs = internal::LatinHypercube(rng, kDesignStream, 0, design - 1, d);
+  for (int i = 0; i < lhs.rows(); ++i) observe(lhs.row(i).transpose());
+
+  // 2. The loop: fit, recommend, check the stops, evaluate the next point.
+  GaussianProcess::Options gp_options;
+  gp_options.seed = options.seed;
+  gp_options.starts = o.hyperparameter_starts;
+  gp_options.local_searches = o.hyperparameter_searches;
+  GaussianProcess gp(gp_options);
+  std::optional<Eigen::VectorXd> recommendation;
+  double recommendation_mean = -kInf;
+  int still = 0;
+  for (int it = 0;; ++it) {
+    const int n = static_cast<int>(points.size());
+    double best = -kInf, worst = kInf;
+    for (double v : values)
+      if (std::isfinite(v)) best = std::max(best, v), worst = std::min(worst, v);
+    Eigen::VectorXd next(d);
+    double log_max_ei = kInf;
+    if (std::isfinite(best)) {
+      const double range = best - worst;
+      const double margin =
+          o.non_finite_margin * (range > 0.0 ? range : std::max(1.0, std::abs(worst)));
+      Eigen::MatrixXd x(n, d);
+      Eigen::VectorXd y(n), noise_var(n);
+      for (int i = 0; i < n; ++i) {
+        x.row(i) = points[i].transpose();
+        y(i) = std::isfinite(values[i]) ? values[i] : worst - margin;
+        noise_var(i) = noise[i];
+      }
+      const std::optional<internal::Proposal> proposal = internal::ProposeNext(
+          o, rng, static_cast<uint32_t>(it), x, y, noise_var,
+          recommendation ? &*recommendation : nullptr, &gp);
+      if (!proposal) {
+        summary.termination = TerminationType::kFailure;
+        summary.message = "the Gaussian process could not be fitted (covariance not "
+                          "positive definite with jitter up to 1e-2)";
+        break;
+      }
+      if (recommendation) {
+        const double moved =
+            (proposal->recommendation - *recommendation).lpNorm<Eigen::Infinity>();
+        still = moved < o.stall_tolerance ? still + 1 : 0;
+      }
+      recommendation = proposal->recommendation;
+      recommendation_mean = proposal->recommendation_mean;
+      next = proposal->next;
+      log_max_ei = proposal->log_max_ei;
+      summary.trace.push_back(
+          {summary.evaluations, recommendation_mean, estimated(*recommendation)});
+    } else {
+      for (int k = 0; k < d; ++k)
+        next(k) = rng.Uniforms(kFallbackStream, static_cast<uint32_t>(it),
+                               static_cast<uint32_t>(k / 4))[k % 4];
+      summary.trace.push_back({summary.evaluations, -kInf, estimated(u_start)});
+    }
+    if (options.progress) options.progress(it, summary.evaluations, recommendation_mean);
+
+    if (o.stall_iterations > 0 && still >= o.stall_iterations) {
+      summary.termination = TerminationType::kNoImprovement;
+      summary.message = "no improvement: the recommendation moved less than " +
+                        Format("stall_tolerance = %g", o.stall_tolerance) +
+                        " x box width for " + std::to_string(o.stall_iterations) +
+                        " iterations";
+      break;
+    }
+    if (o.ei_tolerance > 0.0 && log_max_ei < std::log(o.ei_tolerance)) {
+      summary.termination = TerminationType::kConverged;
+      summary.message =
+          "converged: the largest expected improvement, " +
+          Format("%.3g x output std, is below ei_tolerance = %g", std::exp(log_max_ei),
+                 o.ei_tolerance);
+      break;
+    }
+    if (it >= o.max_iterations) {
+      summary.termination = TerminationType::kMaxIterations;
+      summary.message = "reached max_iterations = " + std::to_string(o.max_iterations);
+      break;
+    }
+    if (summary.evaluations >= budget) {
+      summary.termination = TerminationType::kMaxEvaluations;
+      summary.message = "reached max_evaluations = " +
+                        std::to_string(options.max_evaluations) +
+                        (options.max_evaluations >= 2
+                             ? " (the last one evaluates the recommendation)"
+                             : "");
+      break;
+    }
+    observe(next);
+    ++summary.iterations;
+  }
+
+  // 3. The result: the recommendation, evaluated once more. Without a finite value
+  // there is none; without budget (or if that evaluation is non-finite) it falls back
+  // to the evaluated point with the best posterior mean.
+  if (!recommendation) {
+    if (summary.termination != TerminationType::kFailure) {
+      summary.termination = TerminationType::kFailure;
+      summary.message = "every evaluation was non-finite";
+    }
+    result.params = problem.start;
+    result.log_likelihood = summary.initial_value;
+    summary.final_value = result.log_likelihood;
+    return result;
+  }
+  if (summary.evaluations < options.max_evaluations) {
+    const auto [value, var] = evaluate(*recommendation);
+    (void)var;
+    if (std::isfinite(value)) {
+      result.params = full(*recommendation);
+      result.log_likelihood = value;
+      summary.final_value = value;
+      return result;
+    }
+    summary.message += "; the recommendation's value was non-finite, so the result is "
+                       "the evaluated point with the best posterior mean";
+  }
+  int chosen = -1;
+  double chosen_mean = -kInf;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!std::isfinite(values[i])) continue;
+    const double m = gp.fitted() ? gp.PredictMean(points[i]) : values[i];
+    if (chosen < 0 || m > chosen_mean) chosen = static_cast<int>(i), chosen_mean = m;
+  }
+  result.params = full(points[chosen]);
+  result.log_likelihood = values[chosen];
+  summary.final_value = values[chosen];
+  return result;
+}
+
+}  // namespace glimpse

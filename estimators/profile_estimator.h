@@ -1,0 +1,44 @@
+// Coordinate-wise exact maximisation on the hard-cone likelihood.
+//
+// Each sweep visits the estimated parameters in turn. A parameter with a membership
+// threshold (r_obs, theta_obs of the cone) is set to the midpoint of the best piece of
+// its exact profile (inference/profile_likelihood.h) with the others held; any other
+// parameter (p_obs, on which the likelihood is smooth) is maximised by golden-section
+// search. Sweeps repeat until no parameter moves by more than tolerance x width. It
+// finds the exact maximiser along each axis, so it is the natural last stage of a
+// chain (cem+profile): a global method brings it near, the sweep makes it exact.
+#pragma once
+
+#include "estimators/estimator.h"
+
+namespace glimpse {
+
+class ProfileEstimator final : public Estimator {
+ public:
+  struct Options {
+    int max_sweeps = 20;
+    double tolerance = 1e-9;          // of the bound width
+    double golden_tolerance = 1e-7;   // of the bound width, for smooth parameters
+    bool IsValid(std::string* why) const;
+  };
+
+  ProfileEstimator() = default;
+  explicit ProfileEstimator(const Options& options) : options_(options) {}
+
+  std::string name() const override { return "profile"; }
+  bool uses_gradient() const override { return false; }
+  bool tolerates_noise() const override { return false; }
+  bool needs_likelihood() const override { return true; }
+
+ private:
+  EstimateResult DoEstimate(const EstimationProblem& problem,
+                            const EstimatorOptions& options) const override;
+  Options options_;
+};
+
+// Golden-section maximisation of f on [lo, hi] to `tolerance` (absolute); counts
+// evaluations into *evaluations.
+double GoldenSectionMaximum(const std::function<double(double)>& f, double lo, double hi,
+                            double tolerance, int* evaluations);
+
+}  // namespace glimpse

@@ -1,0 +1,106 @@
+#include "inference/smoothed_likelihood.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "inference/parallel.h"
+
+namespace glimpse {
+
+SmoothedLikelihood::SmoothedLikelihood(const TrajectoryLikelihood& engine) : engine_(engine) {
+  const auto& cache = engine.cache();
+  if (cache.live_steps > 0)
+    throw std::invalid_argument("smoothed likelihood: steps with more than K candidates; "
+                                "raise max_exact_candidates");
+  if (!cache.candidates.empty()) {
+    std::vector<double> probe(engine.lower()), g(probe.size());
+    double q = 0.0;
+    if (!engine.model().observation->SmoothProbability(cache.candidates[0], probe, 0.01, &q, g))
+      throw std::invalid_argument("smoothed likelihood: the observation space '" +
+                                  engine.model().observation->space().name() +
+                                  "' has no smooth form");
+  }
+}
+
+SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, double temperature,
+                                           bool per_trajectory) const {
+  const auto& cache = engine_.cache();
+  const auto& observation = *engine_.model().observation;
+  const size_t n_par = params.size(), n_traj = cache.constant.size();
+  std::vector<double> values(n_traj);
+  std::vector<std::vector<double>> grads(n_traj, std::vector<double>(n_par, 0.0));
+
+  internal::ParallelFor(n_traj, engine_.options().threads, [&](size_t i) {
+    double sum = cache.constant[i];
+    std::vector<double>& grad = grads[i];
+    std::vector<double> q, dq, g(n_par), dlogl;
+    std::vector<int> index;
+    size_t cand = cache.trajectory_candidates[i], table = cache.trajectory_tables[i];
+    for (size_t k = cache.trajectory_begin[i]; k < cache.trajectory_begin[i + 1]; ++k) {
+      const internal::CachedStep& step = cache.steps[k];
+      const size_t nc = step.num_candidates;
+      const double* log_pi = &cache.log_policy[table];
+      // The active candidates: smooth probability above negligible.
+      q.clear(), dq.clear(), index.clear();
+      uint64_t active = 0;
+      for (size_t b = 0; b < nc; ++b) {
+        double qb = 0.0;
+        observation.SmoothProbability(cache.candidates[cand + b], params, temperature, &qb, g);
+        if (qb < kNegligibleWeight) continue;
+        active |= uint64_t{1} << b;
+        index.push_back(static_cast<int>(b));
+        q.push_back(std::min(qb, 1.0));
+        dq.insert(dq.end(), g.begin(), g.end());
+      }
+      cand += nc;
+      table += size_t{1} << nc;
+      if (active == 0) {
+        sum += step.log_policy_empty;
+        continue;
+      }
+      // L = sum_s w_s e_s with e_s = exp(log pi_s - m); dL/dq_j = sum_s dw_s/dq_j e_s.
+      const size_t na = index.size();
+      double m = -std::numeric_limits<double>::infinity();
+      for (uint64_t s = active;; s = (s - 1) & active) {
+        m = std::max(m, log_pi[s]);
+        if (s == 0) break;
+      }
+      double L = 0.0;
+      dlogl.assign(na, 0.0);
+      for (uint64_t s = active;; s = (s - 1) & active) {
+        const double e = std::exp(std::max(log_pi[s] - m, -745.0));
+        double w = 1.0;
+        for (size_t j = 0; j < na; ++j) w *= ((s >> index[j]) & 1u) ? q[j] : 1.0 - q[j];
+        L += w * e;
+        for (size_t j = 0; j < na; ++j) {
+          double w_rest = 1.0;  // product over the other active candidates
+          for (size_t l = 0; l < na; ++l)
+            if (l != j) w_rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
+          dlogl[j] += (((s >> index[j]) & 1u) ? w_rest : -w_rest) * e;
+        }
+        if (s == 0) break;
+      }
+      if (!(L > 0.0)) {
+        sum += -std::numeric_limits<double>::infinity();
+        continue;
+      }
+      sum += m + std::log(L);
+      for (size_t j = 0; j < na; ++j)
+        for (size_t p = 0; p < n_par; ++p) grad[p] += dlogl[j] / L * dq[j * n_par + p];
+    }
+    values[i] = sum;
+  });
+
+  SmoothedValue out;
+  out.gradient.assign(n_par, 0.0);
+  for (size_t i = 0; i < n_traj; ++i) {
+    out.value += values[i];
+    for (size_t p = 0; p < n_par; ++p) out.gradient[p] += grads[i][p];
+  }
+  if (per_trajectory) out.per_trajectory = std::move(grads);
+  return out;
+}
+
+}  // namespace glimpse

@@ -1,0 +1,189 @@
+// End-to-end tests of build/glimpse: each command on good input, and each kind of bad
+// input giving a one-line error that names the file or field, a non-zero exit, and no
+// partial output.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace glimpse {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct CommandResult {
+  int status = 0;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("glimpse_cli_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    const CommandResult r = Glimpse("simulate --r-obs 50 --theta-obs 0.5 --p-obs 0.8 --trajectories 3 "
+                          "--seed 4 --out " + Data().string());
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+
+  static fs::path Data() { return dir_ / "data"; }
+
+  static CommandResult Glimpse(const std::string& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string cmd = std::string(GLIMPSE_CLI) + " " + args + " >" + out.string() +
+                            " 2>" + err.string();
+    CommandResult r;
+    const int raw = std::system(cmd.c_str());
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = Slurp(out);
+    r.err = Slurp(err);
+    return r;
+  }
+
+  // A copy of the good dataset with `file` replaced by `contents`.
+  static fs::path Corrupted(const std::string& name, const std::string& file,
+                            const std::string& contents) {
+    const fs::path copy = dir_ / name;
+    fs::remove_all(copy);
+    fs::copy(Data(), copy, fs::copy_options::recursive);
+    std::ofstream(copy / file, std::ios::trunc) << contents;
+    return copy;
+  }
+
+  static void ExpectOneLineError(const CommandResult& r, const std::string& needle) {
+    EXPECT_NE(r.status, 0);
+    EXPECT_THAT(r.err, HasSubstr(needle));
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+
+  static fs::path dir_;
+};
+
+fs::path CliTest::dir_;
+
+TEST_F(CliTest, EveryCommandHasHelp) {
+  for (const char* c : {"simulate", "estimate", "evaluate", "demo"}) {
+    const CommandResult r = Glimpse(std::string(c) + " --help");
+    EXPECT_EQ(r.status, 0) << c;
+    EXPECT_THAT(r.out, HasSubstr("--")) << c;
+  }
+}
+
+TEST_F(CliTest, SimulateWritesAReadableDataset) {
+  const auto meta = nlohmann::json::parse(Slurp(Data() / "meta.json"));
+  EXPECT_EQ(meta["trajectories"], 3);
+  EXPECT_DOUBLE_EQ(meta["truth"]["r_obs"].get<double>(), 50.0);
+  EXPECT_EQ(meta["seed"], 4);
+  EXPECT_TRUE(fs::exists(Data() / "trajectories.csv"));
+  EXPECT_TRUE(fs::exists(Data() / "obstacles.csv"));
+}
+
+TEST_F(CliTest, SimulateRefusesToOverwriteWithoutForce) {
+  const std::string before = Slurp(Data() / "trajectories.csv");
+  const CommandResult r = Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --out " + Data().string());
+  ExpectOneLineError(r, "already exists");
+  EXPECT_EQ(Slurp(Data() / "trajectories.csv"), before);
+}
+
+TEST_F(CliTest, SimulateRejectsBadParametersWithoutOutput) {
+  const fs::path out = dir_ / "never";
+  ExpectOneLineError(Glimpse("simulate --scenario nope --out " + out.string()),
+                     "unknown scenario 'nope'");
+  ExpectOneLineError(
+      Glimpse("simulate --r-obs -5 --theta-obs 0.3 --p-obs 0.5 --out " + out.string()), "r_obs");
+  ExpectOneLineError(
+      Glimpse("simulate --r-obs nan --theta-obs 0.3 --p-obs 0.5 --out " + out.string()), "r_obs");
+  ExpectOneLineError(
+      Glimpse("simulate --r-obs 50 --theta-obs 0.3 --p-obs 1.5 --out " + out.string()), "p_obs");
+  ExpectOneLineError(
+      Glimpse("simulate --r-obs 50 --theta-obs 4 --p-obs 0.5 --out " + out.string()),
+      "theta_obs");
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 0 --out " +
+                             out.string()),
+                     "--trajectories");
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_THAT(e.path().filename().string(), ::testing::Not(HasSubstr(".tmp-")));
+}
+
+TEST_F(CliTest, EstimatePrintsJsonAndEvaluateReadsIt) {
+  const fs::path fit = dir_ / "fit.json";
+  fs::remove(fit);
+  const CommandResult r = Glimpse("estimate --data " + Data().string() +
+                        " --estimator cem --params r_obs,theta_obs --seed 2 --json "
+                        "--max-evaluations 300 --out " + fit.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["estimate"].contains("r_obs"));
+  EXPECT_TRUE(j["estimate"].contains("theta_obs"));
+  EXPECT_FALSE(j["estimate"].contains("p_obs"));
+  EXPECT_TRUE(j["log_likelihood"].is_number());
+  EXPECT_LE(j["evaluations"].get<int>(), 300);
+  EXPECT_GT(j["wall_seconds"].get<double>(), 0.0);
+  EXPECT_EQ(nlohmann::json::parse(Slurp(fit)), j);
+
+  const CommandResult again = Glimpse("estimate --data " + Data().string() + " --out " + fit.string());
+  ExpectOneLineError(again, "already exists");
+
+  const CommandResult e = Glimpse("evaluate --data " + Data().string() + " --estimate " + fit.string() +
+                        " --json");
+  ASSERT_EQ(e.status, 0) << e.err;
+  const auto ej = nlohmann::json::parse(e.out);
+  EXPECT_GE(ej["frechet_normalized"]["mean"].get<double>(), 0.0);
+  EXPECT_GE(ej["frechet_normalized"]["std"].get<double>(), 0.0);
+}
+
+TEST_F(CliTest, EstimateNamesTheBadFileAndField) {
+  ExpectOneLineError(Glimpse("estimate --data " + (dir_ / "missing").string()),
+                     "no such dataset folder");
+  const std::string good = Slurp(Data() / "trajectories.csv");
+  const auto not_number = Corrupted("bad_x", "trajectories.csv", good.substr(0, good.find('\n') + 1) +
+                                                                     "0,0,abc,1,0,0\n");
+  ExpectOneLineError(Glimpse("estimate --data " + not_number.string()), "field 'x'");
+  const auto nan = Corrupted("nan", "trajectories.csv",
+                             good.substr(0, good.find('\n') + 1) + "0,0,nan,1,0,0\n");
+  ExpectOneLineError(Glimpse("estimate --data " + nan.string()), "not finite");
+  const auto truncated = Corrupted("truncated", "trajectories.csv", good.substr(0, good.size() - 5));
+  ExpectOneLineError(Glimpse("estimate --data " + truncated.string()), "truncated");
+  const auto malformed = Corrupted("malformed", "meta.json", "{\"format\": ");
+  ExpectOneLineError(Glimpse("estimate --data " + malformed.string()), "meta.json");
+  const auto one_state = Corrupted("one_state", "trajectories.csv",
+                                   good.substr(0, good.find('\n') + 1) + "0,0,1,1,0,0\n");
+  ExpectOneLineError(Glimpse("estimate --data " + one_state.string()), "needs at least 2");
+}
+
+TEST_F(CliTest, EstimateRejectsUnknownNames) {
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --estimator bogus"),
+                     "unknown estimator 'bogus'");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --params r_obs,bogus"),
+                     "unknown parameter 'bogus'");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --max-evaluations 0"),
+                     "max_evaluations");
+}
+
+TEST_F(CliTest, EvaluateRejectsABadEstimateFile) {
+  const fs::path bad = dir_ / "bad_estimate.json";
+  std::ofstream(bad) << R"({"estimate": {"r_obs": "wide"}})";
+  ExpectOneLineError(Glimpse("evaluate --data " + Data().string() + " --estimate " + bad.string()),
+                     "estimate.r_obs");
+}
+
+}  // namespace
+}  // namespace glimpse

@@ -1,0 +1,347 @@
+// Tests for models/dataset_io.h: a bit-exact write/read round trip, the reader's
+// one-line error messages, and the writer's refusal to clobber folders.
+#include "models/dataset_io.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "inference/simulator.h"
+#include "models/agent_model.h"
+#include "models/scenario.h"
+
+namespace glimpse {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+}
+
+// Replaces line `line` (1-based, the header is line 1) of a text file.
+void ReplaceLine(const fs::path& path, int line, const std::string& replacement) {
+  std::istringstream in(ReadFile(path));
+  std::string out, text;
+  for (int i = 1; std::getline(in, text); ++i) out += (i == line ? replacement : text) + "\n";
+  WriteFile(path, out);
+}
+
+// Field `field` (0-based) of line `line` of a CSV file.
+std::vector<std::string> Fields(const fs::path& path, int line) {
+  std::istringstream in(ReadFile(path));
+  std::string text;
+  for (int i = 1; i <= line; ++i) std::getline(in, text);
+  std::vector<std::string> fields;
+  std::stringstream s(text);
+  for (std::string f; std::getline(s, f, ',');) fields.push_back(f);
+  return fields;
+}
+
+std::string Join(const std::vector<std::string>& fields) {
+  std::string out;
+  for (const auto& f : fields) out += (out.empty() ? "" : ",") + f;
+  return out;
+}
+
+// A small simulated dataset, plus one obstacle of each moving kind so that every
+// column and tracks.csv take part in the round trip.
+const Dataset& SmallDataset() {
+  static const Dataset data = [] {
+    Scenario scenario = PaperScenario(55.0, 0.392, 0.75);
+    scenario.trajectories = 3;
+    scenario.max_steps = 300;
+    scenario.noise.sigma = {0.02, 0.002, 0.0};
+    SimulationOptions options;
+    options.seed = 11;
+    options.threads = 1;
+    Dataset d = SimulateScenario(scenario, PaperAgentModel(), options);
+    World& w = d.trajectories[1].world;
+    w.obstacles.push_back(Obstacle::ConstantVelocity(Vec2(200.1, 300.3), Vec2(0.31, -0.17),
+                                                     7.5, w.bounds));
+    w.obstacles.push_back(Obstacle::Replayed({Vec2(1.0 / 3.0, 2.0), Vec2(4.0, 5.0 / 7.0)},
+                                             2.5, 12.0));
+    return d;
+  }();
+  return data;
+}
+
+class DatasetIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    root_ = fs::temp_directory_path() /
+            ("glimpse_dataset_io_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    dir_ = (root_ / "dataset").string();
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  // The error message of ReadDataset(dir), or "(no error)".
+  static std::string ReadError(const std::string& dir) {
+    try {
+      ReadDataset(dir);
+    } catch (const DatasetError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
+
+  // Entries of root_ left by an interrupted write.
+  std::vector<std::string> Leftovers() const {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(root_)) {
+      const std::string name = e.path().filename().string();
+      if (name.find(".tmp-") != std::string::npos || name.find(".old-") != std::string::npos)
+        out.push_back(name);
+    }
+    return out;
+  }
+
+  fs::path root_;
+  std::string dir_;
+};
+
+void ExpectSameDataset(const Dataset& a, const Dataset& b) {
+  EXPECT_EQ(a.info.scenario, b.info.scenario);
+  EXPECT_EQ(a.info.seed, b.info.seed);
+  EXPECT_EQ(a.info.h, b.info.h);
+  EXPECT_EQ(a.info.max_steps, b.info.max_steps);
+  EXPECT_EQ(a.info.dynamics, b.info.dynamics);
+  EXPECT_EQ(a.info.observation_space, b.info.observation_space);
+  EXPECT_EQ(a.info.policy, b.info.policy);
+  EXPECT_EQ(a.info.truth, b.info.truth);
+  EXPECT_EQ(a.info.noise.sigma, b.info.noise.sigma);
+  EXPECT_EQ(a.info.noise.lapse, b.info.noise.lapse);
+  EXPECT_EQ(a.info.noise.lapse_lower, b.info.noise.lapse_lower);
+  EXPECT_EQ(a.info.noise.lapse_upper, b.info.noise.lapse_upper);
+  ASSERT_EQ(a.trajectories.size(), b.trajectories.size());
+  for (size_t t = 0; t < a.trajectories.size(); ++t) {
+    const Trajectory &ta = a.trajectories[t], &tb = b.trajectories[t];
+    EXPECT_EQ(ta.world.bounds.min, tb.world.bounds.min);
+    EXPECT_EQ(ta.world.bounds.max, tb.world.bounds.max);
+    EXPECT_EQ(ta.world.start.position, tb.world.start.position);
+    EXPECT_EQ(ta.world.start.phi, tb.world.start.phi);
+    EXPECT_EQ(ta.world.goal, tb.world.goal);
+    EXPECT_EQ(ta.world.goal_tolerance, tb.world.goal_tolerance);
+    ASSERT_EQ(ta.states.size(), tb.states.size()) << "trajectory " << t;
+    for (size_t k = 0; k < ta.states.size(); ++k) {
+      // Bit-for-bit: EXPECT_EQ on doubles, no tolerance.
+      ASSERT_EQ(ta.states[k].position.x(), tb.states[k].position.x()) << t << ":" << k;
+      ASSERT_EQ(ta.states[k].position.y(), tb.states[k].position.y()) << t << ":" << k;
+      ASSERT_EQ(ta.states[k].phi, tb.states[k].phi) << t << ":" << k;
+      ASSERT_EQ(ta.states[k].psi, tb.states[k].psi) << t << ":" << k;
+    }
+    ASSERT_EQ(ta.world.obstacles.size(), tb.world.obstacles.size()) << "trajectory " << t;
+    for (size_t k = 0; k < ta.world.obstacles.size(); ++k) {
+      const Obstacle &oa = ta.world.obstacles[k], &ob = tb.world.obstacles[k];
+      EXPECT_EQ(oa.motion(), ob.motion()) << t << ":" << k;
+      EXPECT_EQ(oa.initial_centre(), ob.initial_centre()) << t << ":" << k;
+      EXPECT_EQ(oa.radius(), ob.radius()) << t << ":" << k;
+      EXPECT_EQ(oa.velocity(), ob.velocity()) << t << ":" << k;
+      EXPECT_EQ(oa.track(), ob.track()) << t << ":" << k;
+      if (oa.motion() == Obstacle::Motion::kReplayed) {
+        EXPECT_EQ(oa.frame_dt(), ob.frame_dt());
+      }
+      for (double time : {0.0, 17.0, 123.5, 1000.0})
+        EXPECT_EQ(oa.CentreAt(time), ob.CentreAt(time)) << t << ":" << k << " at " << time;
+    }
+  }
+}
+
+TEST_F(DatasetIoTest, RoundTripIsBitExact) {
+  const Dataset& data = SmallDataset();
+  ASSERT_GT(data.num_steps(), 600u);  // three trajectories of up to 300 steps
+  WriteDataset(data, dir_);
+  EXPECT_TRUE(fs::exists(dir_ + "/tracks.csv"));
+  ExpectSameDataset(data, ReadDataset(dir_));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, MissingFolderIsNamed) {
+  EXPECT_THAT(ReadError(dir_ + "/nowhere"), HasSubstr(dir_ + "/nowhere"));
+}
+
+TEST_F(DatasetIoTest, MissingMetaJsonIsNamed) {
+  WriteDataset(SmallDataset(), dir_);
+  fs::remove(dir_ + "/meta.json");
+  EXPECT_THAT(ReadError(dir_), HasSubstr("meta.json"));
+}
+
+TEST_F(DatasetIoTest, MalformedJsonIsReported) {
+  WriteDataset(SmallDataset(), dir_);
+  WriteFile(dir_ + "/meta.json", "{\"format\": \"glimpse-dataset\", \"version\": ");
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("meta.json"));
+  EXPECT_THAT(error, HasSubstr("malformed JSON"));
+}
+
+TEST_F(DatasetIoTest, MissingMetaFieldIsNamed) {
+  WriteDataset(SmallDataset(), dir_);
+  std::string meta = ReadFile(dir_ + "/meta.json");
+  const size_t at = meta.find("\"goal_tolerance\"");
+  ASSERT_NE(at, std::string::npos);
+  meta.replace(at, std::string("\"goal_tolerance\"").size(), "\"goal_tolerancX\"");
+  WriteFile(dir_ + "/meta.json", meta);
+  EXPECT_THAT(ReadError(dir_), HasSubstr("world.goal_tolerance"));
+}
+
+TEST_F(DatasetIoTest, NonNumericFieldNamesFileLineAndField) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/trajectories.csv";
+  auto fields = Fields(csv, 3);
+  fields[2] = "abc";  // x
+  ReplaceLine(csv, 3, Join(fields));
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("trajectories.csv:3:"));
+  EXPECT_THAT(error, HasSubstr("field 'x'"));
+  EXPECT_THAT(error, HasSubstr("abc"));
+}
+
+TEST_F(DatasetIoTest, NanFieldIsRejected) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/trajectories.csv";
+  auto fields = Fields(csv, 5);
+  fields[4] = "nan";  // phi
+  ReplaceLine(csv, 5, Join(fields));
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("trajectories.csv:5:"));
+  EXPECT_THAT(error, HasSubstr("field 'phi'"));
+  EXPECT_THAT(error, HasSubstr("not finite"));
+}
+
+TEST_F(DatasetIoTest, NonNumericObstacleFieldIsNamed) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/obstacles.csv";
+  auto fields = Fields(csv, 2);
+  fields[5] = "1e";  // radius
+  ReplaceLine(csv, 2, Join(fields));
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("obstacles.csv:2:"));
+  EXPECT_THAT(error, HasSubstr("field 'radius'"));
+}
+
+TEST_F(DatasetIoTest, TruncatedFileIsReported) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/trajectories.csv";
+  std::string text = ReadFile(csv);
+  ASSERT_EQ(text.back(), '\n');
+  text.pop_back();
+  WriteFile(csv, text);
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("trajectories.csv"));
+  EXPECT_THAT(error, HasSubstr("truncated"));
+}
+
+TEST_F(DatasetIoTest, TrajectoryWithOneStateIsRejected) {
+  Dataset data = SmallDataset();
+  data.trajectories[1].states.resize(1);
+  WriteDataset(data, dir_);
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("trajectory 1"));
+  EXPECT_THAT(error, HasSubstr("needs at least 2"));
+}
+
+TEST_F(DatasetIoTest, WrongHeaderIsReported) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/trajectories.csv";
+  ReplaceLine(csv, 1, "trajectory,step,x,y,heading,psi");
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("trajectories.csv:1:"));
+  EXPECT_THAT(error, HasSubstr("header"));
+  EXPECT_THAT(error, HasSubstr("trajectory,step,x,y,phi,psi"));
+}
+
+TEST_F(DatasetIoTest, RefusesToOverwriteWithoutPermissionAndLeavesTheFolderAlone) {
+  WriteDataset(SmallDataset(), dir_);
+  const std::string before = ReadFile(dir_ + "/trajectories.csv");
+  Dataset other = SmallDataset();
+  other.trajectories.resize(1);
+  try {
+    WriteDataset(other, dir_);
+    FAIL() << "WriteDataset replaced an existing folder without overwrite";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr(dir_));
+    EXPECT_THAT(std::string(e.what()), HasSubstr("already exists"));
+  }
+  EXPECT_EQ(ReadFile(dir_ + "/trajectories.csv"), before);
+  EXPECT_EQ(ReadDataset(dir_).trajectories.size(), SmallDataset().trajectories.size());
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, OverwriteReplacesTheDataset) {
+  WriteDataset(SmallDataset(), dir_);
+  Dataset other = SmallDataset();
+  other.trajectories.resize(1);
+  other.info.seed = 99;
+  WriteDataset(other, dir_, /*overwrite=*/true);
+  ExpectSameDataset(other, ReadDataset(dir_));
+  // The old dataset had tracks.csv (a replayed obstacle in trajectory 1); the new does not.
+  EXPECT_FALSE(fs::exists(dir_ + "/tracks.csv"));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, RefusesToReplaceAFolderThatIsNotADataset) {
+  fs::create_directories(dir_);
+  WriteFile(dir_ + "/notes.txt", "precious");
+  try {
+    WriteDataset(SmallDataset(), dir_, /*overwrite=*/true);
+    FAIL() << "WriteDataset replaced a folder that holds no dataset";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("not a glimpse"));
+  }
+  EXPECT_EQ(ReadFile(dir_ + "/notes.txt"), "precious");
+  EXPECT_FALSE(fs::exists(dir_ + "/meta.json"));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, FailedReplaceLeavesNoTemporaryFolderAndKeepsTheOldDataset) {
+  WriteDataset(SmallDataset(), dir_);
+  const std::string before = ReadFile(dir_ + "/trajectories.csv");
+  // Block the rename of the old dataset out of the way: the writer moves it to
+  // DIR.old-PID, and a non-empty folder of that name makes the rename fail.
+  const fs::path blocker = dir_ + ".old-" + std::to_string(::getpid());
+  fs::create_directories(blocker);
+  WriteFile(blocker / "x", "x");
+  Dataset other = SmallDataset();
+  other.trajectories.resize(1);
+  EXPECT_ANY_THROW(WriteDataset(other, dir_, /*overwrite=*/true));
+  fs::remove_all(blocker);
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+  EXPECT_EQ(ReadFile(dir_ + "/trajectories.csv"), before);
+}
+
+// "out/" names the same folder as "out": the temporary folder must sit beside it, not
+// inside it.
+TEST_F(DatasetIoTest, TrailingSlashIsTheSameFolder) {
+  WriteDataset(SmallDataset(), dir_ + "/");
+  ExpectSameDataset(SmallDataset(), ReadDataset(dir_));
+  WriteDataset(SmallDataset(), dir_ + "/", /*overwrite=*/true);
+  ExpectSameDataset(SmallDataset(), ReadDataset(dir_));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, EmptyDatasetIsNotWritten) {
+  EXPECT_THROW(WriteDataset(Dataset{}, dir_), std::invalid_argument);
+  EXPECT_FALSE(fs::exists(dir_));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+}  // namespace
+}  // namespace glimpse
