@@ -1,3 +1,5 @@
 # Google Benchmark programs; see each file's header for what it measures.
 add_executable(engine_benchmark engine_benchmark.cc)
 target_link_libraries(engine_benchmark PRIVATE glimpse_estimators benchmark::benchmark)
+add_executable(bayesian_optimization_benchmark bayesian_optimization_benchmark.cc)
+target_link_libraries(bayesian_optimization_benchmark PRIVATE glimpse_estimators benchmark::benchmark)

@@ -5,8 +5,8 @@
 //   BM_BoIterationCold   a fresh GP: no warm start
 //   BM_BoIterationWarm   warm-started from the previous fit, as inside the loop
 //
-//   build/benchmarks/bayesian_optimization_benchmark --benchmark_repetitions=10 \
-//       --benchmark_report_aggregates_only=true
+//   build/benchmarks/bayesian_optimization_benchmark --benchmark_repetitions=10
+//       --benchmark_report_aggregates_only=true          (one command line)
 // Quote the medians.
 #include <benchmark/benchmark.h>
 

@@ -1,6 +1,7 @@
 # estimators: CEM (and more), behind one interface.
 add_library(glimpse_estimators
   bayesian_optimization.cc
+  ceres_refinement.cc
   chained_estimator.cc
   cross_entropy_method.cc
   estimator.cc
@@ -8,6 +9,7 @@ add_library(glimpse_estimators
   gaussian_process.cc
   observation_fit.cc
   profile_estimator.cc
+  uncertainty.cc
 )
 target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(glimpse_estimators PUBLIC glimpse_inference)
+target_link_libraries(glimpse_estimators PUBLIC glimpse_inference PRIVATE Ceres::ceres)

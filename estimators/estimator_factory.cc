@@ -1,6 +1,7 @@
 #include <stdexcept>
 
 #include "estimators/bayesian_optimization.h"
+#include "estimators/ceres_refinement.h"
 #include "estimators/chained_estimator.h"
 #include "estimators/cross_entropy_method.h"
 #include "estimators/estimator.h"
@@ -9,10 +10,17 @@
 namespace glimpse {
 namespace {
 
-std::unique_ptr<Estimator> MakeSingle(const std::string& name) {
-  if (name == "cem") return std::make_unique<CrossEntropyMethod>();
+// `global`: the first stage of a chain only has to bring the local stage near, so it
+// stops at a coarser tolerance.
+std::unique_ptr<Estimator> MakeSingle(const std::string& name, bool global = false) {
+  if (name == "cem") {
+    CrossEntropyMethod::Options o;
+    if (global) o.tolerance = 1e-3;
+    return std::make_unique<CrossEntropyMethod>(o);
+  }
   if (name == "profile") return std::make_unique<ProfileEstimator>();
   if (name == "bo") return std::make_unique<BayesianOptimization>();
+  if (name == "ceres") return std::make_unique<CeresRefinement>();
   return nullptr;
 }
 
@@ -25,7 +33,7 @@ std::unique_ptr<Estimator> MakeEstimator(const std::string& name) {
   if (plus == std::string::npos) {
     if (auto e = MakeSingle(name)) return e;
   } else if (name.find('+', plus + 1) == std::string::npos) {
-    auto first = MakeSingle(name.substr(0, plus)), second = MakeSingle(name.substr(plus + 1));
+    auto first = MakeSingle(name.substr(0, plus), /*global=*/true), second = MakeSingle(name.substr(plus + 1));
     if (first && second) return std::make_unique<ChainedEstimator>(std::move(first), std::move(second));
   }
   std::string known;
@@ -34,6 +42,6 @@ std::unique_ptr<Estimator> MakeEstimator(const std::string& name) {
                               ", or two joined by '+'");
 }
 
-std::vector<std::string> KnownEstimators() { return {"cem", "bo", "profile"}; }
+std::vector<std::string> KnownEstimators() { return {"cem", "bo", "ceres", "profile"}; }
 
 }  // namespace glimpse

@@ -130,7 +130,7 @@ double MinimiseInBox(const Value& value, const Gradient& gradient, const Eigen::
 
 struct GaussianProcess::Factorisation {
   Eigen::LLT<Eigen::MatrixXd> llt;
-  Eigen::MatrixXd k;       // signal + nugget + known noise (no jitter); lower half set
+  Eigen::MatrixXd k;       // signal + nugget + known noise (no jitter)
   Eigen::VectorXd alpha;   // K^-1 y_s
   Eigen::VectorXd pair_c;  // s2 (5/3)(1 + sqrt5 r) exp(-sqrt5 r), per pair (gradient)
   double jitter = 0.0;
@@ -232,7 +232,7 @@ bool GaussianProcess::Factorise(const Hyperparameters& h, Factorisation* f) cons
       for (int k = 0; k < d; ++k) r2 += diff[k] * inv_l2(k);
       const double r = std::sqrt(r2);
       const double e = s2 * std::exp(-kSqrt5 * r);
-      f->k(j, i) = e * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2);
+      f->k(j, i) = f->k(i, j) = e * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2);
       f->pair_c(p) = e * (5.0 / 3.0) * (1.0 + kSqrt5 * r);
     }
   }

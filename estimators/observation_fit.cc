@@ -126,6 +126,14 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   const auto estimator = MakeEstimator(options.estimator);
   fit.estimate = estimator->Estimate(problem, options.estimator_options);
   fit.at_estimate = engine.Evaluate(fit.estimate.params);
+  if (options.uncertainty && !options.likelihood.force_monte_carlo) {
+    const Uncertainty u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated,
+                                              problem.lower, problem.upper,
+                                              options.uncertainty_options);
+    fit.estimate.intervals = u.intervals;
+    fit.estimate.correlation = u.correlation;
+    fit.estimate.interval_method = u.method;
+  }
   return fit;
 }
 

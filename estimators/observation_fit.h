@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "estimators/estimator.h"
+#include "estimators/uncertainty.h"
 #include "inference/trajectory_likelihood.h"
 
 namespace glimpse {
@@ -27,6 +28,8 @@ struct FitOptions {
   std::map<std::string, std::pair<double, double>> bounds;
   EstimatorOptions estimator_options;
   LikelihoodOptions likelihood;
+  bool uncertainty = true;  // attach intervals and correlation (estimators/uncertainty.h)
+  UncertaintyOptions uncertainty_options;
 };
 
 struct FitResult {

@@ -111,6 +111,13 @@ std::optional<double> ConeObservationSpace::MembershipThreshold(
 bool ConeObservationSpace::SmoothWeight(const SensedObstacle& o, std::span<const double> params,
                                         double temperature, double* weight,
                                         std::span<double> gradient) const {
+  // Out of range by more than 28 temperatures: the range gate is below 1e-12, and
+  // the trigonometry of the angle gate is not worth taking.
+  if (params[0] - (o.distance - o.radius) < -28.0 * 100.0 * temperature && o.distance > o.radius) {
+    *weight = 0.0;
+    gradient[0] = gradient[1] = 0.0;
+    return true;
+  }
   using Jet = ceres::Jet<double, 2>;
   const Jet r(params[0], 0), theta(params[1], 1);
   const Jet m = SmoothConeMembership(o, r, theta, 100.0 * temperature, temperature);

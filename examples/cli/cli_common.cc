@@ -42,12 +42,25 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
                                         fit.names[i]) != fit.estimated.end();
     (is_estimated ? estimate : fixed)[fit.names[i]] = fit.estimate.params[i];
   }
+  nlohmann::json interval = nlohmann::json::object();
+  for (size_t k = 0; k < fit.estimate.intervals.size(); ++k)
+    interval[fit.estimated[k]] = {fit.estimate.intervals[k].first, fit.estimate.intervals[k].second};
+  nlohmann::json correlation = nlohmann::json::object();
+  for (size_t a = 0; a < fit.estimate.correlation.size(); ++a)
+    for (size_t b = 0; b < fit.estimate.correlation.size(); ++b) {
+      const double c = fit.estimate.correlation[a][b];
+      correlation[fit.estimated[a]][fit.estimated[b]] =
+          std::isfinite(c) ? nlohmann::json(c) : nlohmann::json(nullptr);
+    }
   const EstimatorSummary& s = fit.estimate.summary;
   nlohmann::json trace = nlohmann::json::array();
   for (const TracePoint& p : s.trace) trace.push_back({p.evaluations, p.best_value});
   return {
       {"estimate", estimate},
       {"fixed", fixed},
+      {"interval", interval},
+      {"correlation", correlation},
+      {"interval_method", fit.estimate.interval_method},
       {"truth", fit.truth},
       {"log_likelihood", fit.estimate.log_likelihood},
       {"standard_error", fit.at_estimate.standard_error},

@@ -178,10 +178,16 @@ TEST(GaussianProcessTest, VarianceGrowsAwayFromTheData) {
     EXPECT_GT(v, previous) << "at x = " << at;
     previous = v;
   }
-  // Fitted (four points: the fit takes some of the wiggle as nugget), never decreasing,
-  // and well above the variance at the data.
+  // Fitted to eight points of a smooth function in [0.3, 0.6]: never decreasing, and
+  // far above the variance at the data.
+  Eigen::MatrixXd x8(8, 1);
+  Eigen::VectorXd y8(8);
+  for (int i = 0; i < 8; ++i) {
+    x8(i, 0) = 0.3 + 0.3 * i / 7.0;
+    y8(i) = Smooth1d(x8(i, 0));
+  }
   GaussianProcess gp;
-  ASSERT_TRUE(gp.Fit(x, y, Eigen::VectorXd()));
+  ASSERT_TRUE(gp.Fit(x8, y8, Eigen::VectorXd()));
   const double at_data = gp.Predict(Eigen::VectorXd::Constant(1, 0.6)).variance;
   previous = at_data;
   for (double at : {0.62, 0.65, 0.7, 0.8, 0.9, 1.0}) {
@@ -189,7 +195,7 @@ TEST(GaussianProcessTest, VarianceGrowsAwayFromTheData) {
     EXPECT_GE(v, previous) << "at x = " << at;
     previous = v;
   }
-  EXPECT_GT(previous, 5.0 * at_data);
+  EXPECT_GT(previous, 1e3 * std::max(at_data, 1e-12));
 }
 
 TEST(GaussianProcessTest, KnownNoiseWidensThePosteriorAtTheData) {

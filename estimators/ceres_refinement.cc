@@ -1,0 +1,152 @@
+#include "estimators/ceres_refinement.h"
+
+#include <ceres/ceres.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "estimators/profile_estimator.h"
+#include "inference/smoothed_likelihood.h"
+
+namespace glimpse {
+namespace {
+
+// Half-width, as a fraction of the bounds, of the hard-likelihood search around the
+// smooth optimum for parameters without thresholds (p_obs).
+constexpr double kFinishWindow = 0.02;
+
+double Logistic(double u) { return 1.0 / (1.0 + std::exp(-u)); }
+
+// -smoothed log-likelihood per trajectory, in the unconstrained coordinates u.
+class SmoothedCost final : public ceres::FirstOrderFunction {
+ public:
+  SmoothedCost(const SmoothedLikelihood& smooth, const EstimationProblem& problem,
+               double temperature, double scale, int* evaluations)
+      : smooth_(smooth), problem_(problem), temperature_(temperature), scale_(scale),
+        evaluations_(evaluations) {}
+
+  std::vector<double> Full(const double* u) const {
+    std::vector<double> x = problem_.start;
+    for (size_t k = 0; k < problem_.estimated.size(); ++k) {
+      const int i = problem_.estimated[k];
+      x[i] = problem_.lower[i] + (problem_.upper[i] - problem_.lower[i]) * Logistic(u[k]);
+    }
+    return x;
+  }
+
+  bool Evaluate(const double* u, double* cost, double* gradient) const override {
+    const std::vector<double> x = Full(u);
+    const SmoothedValue v = smooth_.Evaluate(x, temperature_);
+    ++*evaluations_;
+    if (!std::isfinite(v.value)) return false;
+    *cost = -v.value * scale_;
+    if (gradient) {
+      for (size_t k = 0; k < problem_.estimated.size(); ++k) {
+        const int i = problem_.estimated[k];
+        const double s = Logistic(u[k]);
+        const double dx_du = (problem_.upper[i] - problem_.lower[i]) * s * (1.0 - s);
+        gradient[k] = -v.gradient[i] * dx_du * scale_;
+      }
+    }
+    return true;
+  }
+  int NumParameters() const override { return static_cast<int>(problem_.estimated.size()); }
+
+ private:
+  const SmoothedLikelihood& smooth_;
+  const EstimationProblem& problem_;
+  double temperature_, scale_;
+  int* evaluations_;
+};
+
+}  // namespace
+
+bool CeresRefinement::Options::IsValid(std::string* why) const {
+  if (!(initial_temperature > 0.0)) return *why = "initial_temperature must be > 0", false;
+  if (!(final_temperature > 0.0 && final_temperature <= initial_temperature))
+    return *why = "final_temperature must be in (0, initial_temperature]", false;
+  if (!(anneal_factor > 1.0)) return *why = "anneal_factor must be > 1", false;
+  if (max_iterations_per_stage < 1) return *why = "max_iterations_per_stage must be >= 1", false;
+  return true;
+}
+
+EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
+                                           const EstimatorOptions& options) const {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("ceres: " + why);
+  const SmoothedLikelihood smooth(*problem.likelihood);
+  EstimateResult result;
+  EstimatorSummary& summary = result.summary;
+  summary.initial_value = problem.objective(problem.start).value;
+  ++summary.evaluations;
+
+  // Start inside the open box: logistic^-1 of the start, nudged off the bounds.
+  const size_t dim = problem.estimated.size();
+  std::vector<double> u(dim);
+  for (size_t k = 0; k < dim; ++k) {
+    const int i = problem.estimated[k];
+    const double f = (problem.start[i] - problem.lower[i]) / (problem.upper[i] - problem.lower[i]);
+    const double c = std::clamp(f, 1e-9, 1.0 - 1e-9);
+    u[k] = std::log(c / (1.0 - c));
+  }
+  const double scale = 1.0 / static_cast<double>(problem.likelihood->data().num_steps());
+  std::string stages;
+  int smooth_evaluations = 0;
+  for (double t = options_.initial_temperature;;) {
+    auto* cost = new SmoothedCost(smooth, problem, t, scale, &smooth_evaluations);
+    ceres::GradientProblem gradient_problem(cost);  // takes ownership
+    ceres::GradientProblemSolver::Options solver;
+    solver.line_search_direction_type = ceres::LBFGS;
+    solver.max_num_iterations = options_.max_iterations_per_stage;
+    solver.logging_type = ceres::SILENT;
+    solver.function_tolerance = 1e-12;
+    solver.gradient_tolerance = 1e-14;
+    solver.parameter_tolerance = 1e-12;
+    ceres::GradientProblemSolver::Summary s;
+    ceres::Solve(solver, gradient_problem, u.data(), &s);
+    ++summary.iterations;
+    const std::vector<double> x = cost->Full(u.data());
+    std::vector<double> point;
+    for (int i : problem.estimated) point.push_back(x[i]);
+    const double hard = problem.objective(x).value;
+    ++summary.evaluations;
+    summary.trace.push_back({summary.evaluations + smooth_evaluations, hard, point});
+    if (options.progress) options.progress(summary.iterations, summary.evaluations, hard);
+    stages += (stages.empty() ? "" : "; ") + std::string("T=") + std::to_string(t) + ": " +
+              ceres::TerminationTypeToString(s.termination_type);
+    if (t <= options_.final_temperature * (1.0 + 1e-12)) break;
+    t = std::max(t / options_.anneal_factor, options_.final_temperature);
+  }
+  result.params = SmoothedCost(smooth, problem, options_.final_temperature, scale,
+                               &smooth_evaluations).Full(u.data());
+  summary.evaluations += smooth_evaluations;
+  summary.termination = TerminationType::kConverged;
+  summary.message = "annealed L-BFGS (" + stages + ")";
+
+  if (options_.finish_on_hard) {
+    // Exact sweeps on the hard likelihood: the full profile for threshold parameters,
+    // golden section within kFinishWindow of the smooth optimum for the others.
+    EstimationProblem finish = problem;
+    finish.start = result.params;
+    const auto& cands = problem.likelihood->cache().candidates;
+    for (int i : problem.estimated) {
+      const bool threshold =
+          !cands.empty() && problem.likelihood->model().observation
+                                ->MembershipThreshold(cands[0], i, result.params).has_value();
+      if (threshold) continue;
+      const double w = kFinishWindow * (problem.upper[i] - problem.lower[i]);
+      finish.lower[i] = std::max(problem.lower[i], result.params[i] - w);
+      finish.upper[i] = std::min(problem.upper[i], result.params[i] + w);
+    }
+    const EstimateResult hard = ProfileEstimator().Estimate(finish, options);
+    result.params = hard.params;
+    summary.evaluations += hard.summary.evaluations;
+    summary.message += "; then exact sweeps on the hard likelihood: " + hard.summary.message;
+  }
+  result.log_likelihood = problem.objective(result.params).value;
+  ++summary.evaluations;
+  summary.final_value = result.log_likelihood;
+  return result;
+}
+
+}  // namespace glimpse

@@ -1,0 +1,397 @@
+// Tests for estimators/bayesian_optimization.h: log EI against the direct formula (and
+// a long-double reference where the direct one underflows), BO finds the maxima of 1-D
+// and 2-D test functions within a small budget, the same seed gives the same run, the
+// options name their faults, the paper preset, the budget and the stopping reasons.
+#include "estimators/bayesian_optimization.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace glimpse {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kPi = 3.14159265358979323846;
+// log EI against the direct double formula where that is accurate (z >= -12 loses at
+// most ~3 digits to cancellation), and against long double everywhere.
+constexpr double kLogEiTolerance = 1e-9;
+// Optimisation tolerances, as fractions of the box width and in objective units. Over
+// seeds 1-20 the worst errors seen were 1.2e-7 (1-D value, <= 29 evaluations) and
+// 7e-5 (Branin value, <= 40 evaluations).
+constexpr double kLocationTolerance1d = 1e-2;
+constexpr double kValueTolerance1d = 1e-4;
+constexpr double kBraninValueTolerance = 1e-3;
+constexpr double kBraninLocationTolerance = 0.01;  // of the box width
+constexpr int kSmallBudget = 40;
+
+double DirectLogEi(double mean, double sd, double incumbent) {
+  const double z = (mean - incumbent) / sd;
+  const double cdf = 0.5 * std::erfc(-z / std::sqrt(2.0));
+  const double pdf = std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi);
+  return std::log(sd * (z * cdf + pdf));
+}
+
+// log(z Phi(z) + phi(z)) in long double: 64-bit mantissa, exponent to 1e-4932, so the
+// direct formula keeps ~12 digits down to z = -40 (the cancellation costs ~z^2).
+double LongDoubleLogFactor(double z_in) {
+  const long double z = z_in;
+  const long double cdf = 0.5L * std::erfc(-z / std::sqrt(2.0L));
+  const long double pdf = std::exp(-0.5L * z * z) / std::sqrt(2.0L * 3.14159265358979323846L);
+  return static_cast<double>(std::log(z * cdf + pdf));
+}
+
+TEST(LogExpectedImprovementTest, EqualsTheDirectFormulaWhereThatIsAccurate) {
+  for (double z = -12.0; z <= 6.0; z += 0.125)
+    for (double sd : {0.01, 1.0, 30.0}) {
+      const double mean = 2.0 + z * sd;
+      EXPECT_NEAR(internal::LogExpectedImprovement(mean, sd, 2.0), DirectLogEi(mean, sd, 2.0),
+                  kLogEiTolerance * std::max(1.0, std::abs(DirectLogEi(mean, sd, 2.0))))
+          << "z = " << z << ", sd = " << sd;
+    }
+}
+
+TEST(LogExpectedImprovementTest, StaysFiniteAndAccurateFarBelowTheIncumbent) {
+  // The direct double formula underflows to log(0) = -inf by z = -40.
+  EXPECT_EQ(DirectLogEi(-40.0, 1.0, 0.0), -std::numeric_limits<double>::infinity());
+  const double at40 = internal::LogExpectedImprovementFactor(-40.0);
+  EXPECT_TRUE(std::isfinite(at40));
+  // Leading asymptotics: -z^2/2 - log(2 pi)/2 - 2 log|z| (+ log(1 - 3/z^2 + ...)).
+  EXPECT_NEAR(at40, -800.0 - 0.5 * std::log(2.0 * kPi) - 2.0 * std::log(40.0), 2e-3);
+  if constexpr (std::numeric_limits<long double>::digits >= 64) {
+    for (double z = -40.0; z <= -1.0; z += 0.25)
+      EXPECT_NEAR(internal::LogExpectedImprovementFactor(z), LongDoubleLogFactor(z),
+                  kLogEiTolerance * std::abs(LongDoubleLogFactor(z)))
+          << "z = " << z;
+  }
+  EXPECT_TRUE(std::isfinite(internal::LogExpectedImprovementFactor(-1e3)));
+  EXPECT_TRUE(std::isfinite(internal::LogExpectedImprovement(-1e6, 1.0, 0.0)));
+}
+
+TEST(LogExpectedImprovementTest, IsContinuousAndIncreasingAcrossTheBranches) {
+  for (double edge : {-1.0, -25.0}) {
+    const double below = internal::LogExpectedImprovementFactor(edge - 1e-9);
+    const double above = internal::LogExpectedImprovementFactor(edge + 1e-9);
+    EXPECT_NEAR(below, above, 1e-7) << "at z = " << edge;
+    EXPECT_LT(below, above);
+  }
+  double previous = -std::numeric_limits<double>::infinity();
+  for (double z = -60.0; z <= 10.0; z += 0.01) {
+    const double v = internal::LogExpectedImprovementFactor(z);
+    ASSERT_GT(v, previous) << "z = " << z;
+    previous = v;
+  }
+}
+
+TEST(LogExpectedImprovementTest, ZeroSpreadIsThePlainImprovement) {
+  EXPECT_DOUBLE_EQ(internal::LogExpectedImprovement(3.0, 0.0, 1.0), std::log(2.0));
+  EXPECT_EQ(internal::LogExpectedImprovement(1.0, 0.0, 3.0),
+            -std::numeric_limits<double>::infinity());
+}
+
+TEST(LatinHypercubeTest, OnePointPerStratumInEveryDimension) {
+  const RandomStream rng(5, RandomStream::Purpose::kEstimator);
+  const int m = 50, d = 3;
+  const Eigen::MatrixXd u = internal::LatinHypercube(rng, 1, 0, m, d);
+  for (int k = 0; k < d; ++k) {
+    std::vector<int> count(m, 0);
+    for (int i = 0; i < m; ++i) {
+      ASSERT_GT(u(i, k), 0.0);
+      ASSERT_LT(u(i, k), 1.0);
+      ++count[static_cast<int>(u(i, k) * m)];
+    }
+    for (int c : count) EXPECT_EQ(c, 1);
+  }
+}
+
+// A problem over a function of the estimated parameters; counts the calls.
+struct CountedProblem {
+  EstimationProblem problem;
+  std::shared_ptr<int> calls = std::make_shared<int>(0);
+};
+
+CountedProblem MakeProblem(std::function<double(const std::vector<double>&)> f,
+                           std::vector<double> lower, std::vector<double> upper,
+                           std::vector<double> start, std::vector<int> estimated,
+                           double standard_error = 0.0) {
+  CountedProblem c;
+  auto calls = c.calls;
+  c.problem.objective = [f, calls, standard_error](const std::vector<double>& p) {
+    ++*calls;
+    return ObjectiveValue{f(p), standard_error};
+  };
+  for (size_t i = 0; i < lower.size(); ++i) c.problem.names.push_back("p" + std::to_string(i));
+  c.problem.estimated = std::move(estimated);
+  c.problem.lower = std::move(lower);
+  c.problem.upper = std::move(upper);
+  c.problem.start = std::move(start);
+  return c;
+}
+
+// A 1-D function with two local maxima on [0, 3]; the global one found on a fine grid.
+double TwoPeaks(double x) { return std::sin(3.0 * x) + 0.5 * std::cos(7.0 * x) - 0.1 * x; }
+
+TEST(BayesianOptimizationTest, FindsTheMaximumOfA1dFunction) {
+  double best_x = 0.0, best = -1e300;
+  for (int i = 0; i <= 300000; ++i) {
+    const double x = 3.0 * i / 300000.0;
+    if (TwoPeaks(x) > best) best = TwoPeaks(x), best_x = x;
+  }
+  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); },
+                                 {0.0}, {3.0}, {2.0}, {0});
+  EstimatorOptions options;
+  options.seed = 3;
+  options.max_evaluations = kSmallBudget;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_NEAR(r.params[0], best_x, kLocationTolerance1d * 3.0) << r.summary.FullReport();
+  EXPECT_NEAR(r.log_likelihood, best, kValueTolerance1d) << r.summary.FullReport();
+  EXPECT_EQ(r.log_likelihood, TwoPeaks(r.params[0]));  // evaluated at the recommendation
+  EXPECT_EQ(r.summary.final_value, r.log_likelihood);
+  EXPECT_LE(r.summary.evaluations, kSmallBudget);
+  EXPECT_EQ(r.summary.evaluations, *c.calls);
+  EXPECT_EQ(r.summary.estimator, "bo");
+}
+
+// Branin (Dixon and Szego 1978), negated: maximum -0.397887 at (-pi, 12.275),
+// (pi, 2.275) and (9.42478, 2.475) on [-5, 10] x [0, 15].
+double NegativeBranin(double x1, double x2) {
+  const double b = 5.1 / (4.0 * kPi * kPi), c = 5.0 / kPi, t = 1.0 / (8.0 * kPi);
+  const double q = x2 - b * x1 * x1 + c * x1 - 6.0;
+  return -(q * q + 10.0 * (1.0 - t) * std::cos(x1) + 10.0);
+}
+
+TEST(BayesianOptimizationTest, FindsTheMaximumOfNegativeBranin) {
+  // A third parameter held fixed checks the mapping of `estimated`.
+  CountedProblem c = MakeProblem(
+      [](const std::vector<double>& p) { return NegativeBranin(p[0], p[2]); },
+      {-5.0, 0.0, 0.0}, {10.0, 1.0, 15.0}, {2.5, 0.25, 7.5}, {0, 2});
+  EstimatorOptions options;
+  options.seed = 1;
+  options.max_evaluations = kSmallBudget;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_NEAR(r.log_likelihood, -0.397887, kBraninValueTolerance) << r.summary.FullReport();
+  const double optima[3][2] = {{-kPi, 12.275}, {kPi, 2.275}, {9.42478, 2.475}};
+  double nearest = 1e300;
+  for (const auto& o : optima)
+    nearest = std::min(nearest, std::max(std::abs(r.params[0] - o[0]),
+                                         std::abs(r.params[2] - o[1])) / 15.0);
+  EXPECT_LT(nearest, kBraninLocationTolerance) << r.summary.FullReport();
+  EXPECT_EQ(r.params[1], 0.25);
+  EXPECT_LE(r.summary.evaluations, kSmallBudget);
+  EXPECT_EQ(r.summary.evaluations, *c.calls);
+}
+
+TEST(BayesianOptimizationTest, ConvergesOnAQuadraticAndSaysWhy) {
+  CountedProblem c = MakeProblem(
+      [](const std::vector<double>& p) {
+        return -4.0 * (p[0] - 0.3) * (p[0] - 0.3) - (p[1] + 0.5) * (p[1] + 0.5);
+      },
+      {-1.0, -1.0}, {1.0, 1.0}, {0.9, 0.9}, {0, 1});
+  EstimatorOptions options;
+  options.max_evaluations = 200;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_NEAR(r.params[0], 0.3, 1e-2);
+  EXPECT_NEAR(r.params[1], -0.5, 1e-2);
+  EXPECT_TRUE(r.summary.termination == TerminationType::kConverged ||
+              r.summary.termination == TerminationType::kNoImprovement)
+      << r.summary.FullReport();
+  if (r.summary.termination == TerminationType::kConverged)
+    EXPECT_THAT(r.summary.message, HasSubstr("expected improvement"));
+  else
+    EXPECT_THAT(r.summary.message, HasSubstr("recommendation moved less than"));
+  EXPECT_LT(r.summary.evaluations, 200);
+}
+
+TEST(BayesianOptimizationTest, SameSeedGivesTheSameRun) {
+  auto run = [](uint64_t seed) {
+    CountedProblem c = MakeProblem(
+        [](const std::vector<double>& p) { return NegativeBranin(p[0], p[1]); },
+        {-5.0, 0.0}, {10.0, 15.0}, {0.0, 0.0}, {0, 1});
+    EstimatorOptions options;
+    options.seed = seed;
+    options.max_evaluations = 20;
+    return BayesianOptimization().Estimate(c.problem, options);
+  };
+  const EstimateResult a = run(9), b = run(9), other = run(10);
+  EXPECT_EQ(a.params, b.params);
+  EXPECT_EQ(a.log_likelihood, b.log_likelihood);
+  EXPECT_EQ(a.summary.evaluations, b.summary.evaluations);
+  ASSERT_EQ(a.summary.trace.size(), b.summary.trace.size());
+  for (size_t i = 0; i < a.summary.trace.size(); ++i) {
+    EXPECT_EQ(a.summary.trace[i].best_point, b.summary.trace[i].best_point);
+    EXPECT_EQ(a.summary.trace[i].best_value, b.summary.trace[i].best_value);
+  }
+  EXPECT_EQ(a.summary.seed, 9u);
+  EXPECT_NE(a.params, other.params);
+}
+
+TEST(BayesianOptimizationTest, RespectsTheBudget) {
+  for (int budget : {1, 2, 5, 7, 12}) {
+    CountedProblem c = MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; },
+                                   {-1.0}, {1.0}, {0.5}, {0});
+    EstimatorOptions options;
+    options.max_evaluations = budget;
+    const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+    EXPECT_LE(r.summary.evaluations, budget);
+    EXPECT_EQ(r.summary.evaluations, *c.calls);
+    EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations) << "budget " << budget;
+    EXPECT_THAT(r.summary.message, HasSubstr("max_evaluations"));
+    EXPECT_TRUE(std::isfinite(r.log_likelihood));
+  }
+}
+
+TEST(BayesianOptimizationTest, FillsTheTraceAndCallsProgress) {
+  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); },
+                                 {0.0}, {3.0}, {1.0}, {0});
+  BayesianOptimization::Options o;
+  o.max_iterations = 6;
+  o.ei_tolerance = 0.0;
+  o.stall_iterations = 0;
+  int calls = 0, last_evaluations = 0;
+  EstimatorOptions options;
+  options.progress = [&](int, int evaluations, double) {
+    ++calls;
+    EXPECT_GE(evaluations, last_evaluations);
+    last_evaluations = evaluations;
+  };
+  const EstimateResult r = BayesianOptimization(o).Estimate(c.problem, options);
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations);
+  EXPECT_EQ(r.summary.iterations, 6);
+  // The start and 3 design points (2 dim + 2 = 4), 6 iterations, the recommendation.
+  EXPECT_EQ(r.summary.evaluations, 4 + 6 + 1);
+  ASSERT_EQ(r.summary.trace.size(), 7u);  // after the design and after each iteration
+  EXPECT_EQ(calls, 7);
+  EXPECT_EQ(r.summary.trace.front().evaluations, 4);
+  EXPECT_EQ(r.summary.trace.back().evaluations, 10);
+  for (const TracePoint& t : r.summary.trace) {
+    ASSERT_EQ(t.best_point.size(), 1u);
+    EXPECT_GE(t.best_point[0], 0.0);
+    EXPECT_LE(t.best_point[0], 3.0);
+  }
+  EXPECT_EQ(r.summary.trace.back().best_point[0], r.params[0]);
+}
+
+TEST(BayesianOptimizationTest, NoisyObjectiveUsesTheStandardError) {
+  // Deterministic pseudo-noise of standard deviation ~0.05 around a smooth peak at 0.6.
+  auto noisy = [](const std::vector<double>& p) {
+    const double x = p[0];
+    const double wiggle = std::sin(1e4 * x) * 0.05 * std::sqrt(2.0);
+    return -(x - 0.6) * (x - 0.6) * 4.0 + wiggle;
+  };
+  CountedProblem c = MakeProblem(noisy, {0.0}, {1.0}, {0.1}, {0}, 0.05);
+  EstimatorOptions options;
+  options.max_evaluations = 40;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_NEAR(r.params[0], 0.6, 0.08) << r.summary.FullReport();
+}
+
+TEST(BayesianOptimizationTest, CountsAndReplacesNonFiniteValues) {
+  // -inf beyond x = 0.8 (a likelihood cliff), maximum at 0.7 just before it.
+  auto cliff = [](const std::vector<double>& p) {
+    return p[0] > 0.8 ? -std::numeric_limits<double>::infinity()
+                      : -(p[0] - 0.7) * (p[0] - 0.7);
+  };
+  int non_finite = 0;
+  CountedProblem c = MakeProblem(
+      [&](const std::vector<double>& p) {
+        const double v = cliff(p);
+        if (!std::isfinite(v)) ++non_finite;
+        return v;
+      },
+      {0.0}, {1.0}, {0.2}, {0});
+  EstimatorOptions options;
+  options.max_evaluations = 40;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_GT(non_finite, 0);
+  EXPECT_EQ(r.summary.non_finite_evaluations, non_finite);
+  EXPECT_NEAR(r.params[0], 0.7, 0.03) << r.summary.FullReport();
+  EXPECT_TRUE(std::isfinite(r.log_likelihood));
+}
+
+TEST(BayesianOptimizationTest, EveryEvaluationNonFiniteIsAFailure) {
+  CountedProblem c = MakeProblem(
+      [](const std::vector<double>&) { return std::numeric_limits<double>::quiet_NaN(); },
+      {0.0, 0.0}, {1.0, 1.0}, {0.5, 0.5}, {0, 1});
+  EstimatorOptions options;
+  options.max_evaluations = 15;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_EQ(r.summary.termination, TerminationType::kFailure);
+  EXPECT_THAT(r.summary.message, HasSubstr("non-finite"));
+  EXPECT_EQ(r.summary.non_finite_evaluations, r.summary.evaluations);
+  EXPECT_LE(r.summary.evaluations, 15);
+  EXPECT_EQ(r.params, c.problem.start);
+}
+
+TEST(BayesianOptimizationTest, OptionsNameTheViolatedField) {
+  struct Case {
+    std::function<void(BayesianOptimization::Options*)> spoil;
+    std::string field;
+  };
+  const std::vector<Case> cases = {
+      {[](auto* o) { o->initial_points = -1; }, "initial_points = -1"},
+      {[](auto* o) { o->max_iterations = -2; }, "max_iterations = -2"},
+      {[](auto* o) { o->kappa = -1.0; }, "kappa = -1"},
+      {[](auto* o) { o->candidates = 0; }, "candidates = 0"},
+      {[](auto* o) { o->refine_candidates = -1; }, "refine_candidates"},
+      {[](auto* o) { o->refine_evaluations = -1; }, "refine_evaluations"},
+      {[](auto* o) { o->ei_tolerance = -1e-3; }, "ei_tolerance"},
+      {[](auto* o) { o->stall_iterations = -1; }, "stall_iterations"},
+      {[](auto* o) { o->stall_tolerance = 1.5; }, "stall_tolerance = 1.5"},
+      {[](auto* o) { o->non_finite_margin = 0.0; }, "non_finite_margin"},
+      {[](auto* o) { o->hyperparameter_starts = -1; }, "hyperparameter_starts"},
+      {[](auto* o) { o->hyperparameter_searches = 0; }, "hyperparameter_searches"},
+  };
+  std::string why;
+  EXPECT_TRUE(BayesianOptimization::Options().IsValid(&why)) << why;
+  EXPECT_TRUE(BayesianOptimization::Options::Paper().IsValid(&why)) << why;
+  for (const Case& c : cases) {
+    BayesianOptimization::Options o;
+    c.spoil(&o);
+    EXPECT_FALSE(o.IsValid(&why)) << c.field;
+    EXPECT_THAT(why, HasSubstr(c.field));
+  }
+  // Estimate reports it, prefixed with the estimator's name.
+  BayesianOptimization::Options bad;
+  bad.kappa = -1.0;
+  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; },
+                                 {-1.0}, {1.0}, {0.5}, {0});
+  try {
+    BayesianOptimization(bad).Estimate(c.problem, EstimatorOptions());
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("bo: kappa = -1"));
+  }
+}
+
+TEST(BayesianOptimizationTest, PaperPresetHasTheToolboxSettings) {
+  const BayesianOptimization::Options p = BayesianOptimization::Options::Paper();
+  EXPECT_EQ(p.acquisition, BayesianOptimization::Acquisition::kUpperConfidenceBound);
+  EXPECT_DOUBLE_EQ(p.kappa, 2.576);
+  EXPECT_EQ(p.initial_points, 4);
+  EXPECT_EQ(p.max_iterations, 45);
+  // It runs all 45 iterations: 4 + 45 evaluations and one at the recommendation.
+  CountedProblem c = MakeProblem([](const std::vector<double>& v) { return TwoPeaks(v[0]); },
+                                 {0.0}, {3.0}, {1.0}, {0});
+  const EstimateResult r = BayesianOptimization(p).Estimate(c.problem, EstimatorOptions());
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations);
+  EXPECT_EQ(r.summary.iterations, 45);
+  EXPECT_EQ(r.summary.evaluations, 50);
+}
+
+TEST(BayesianOptimizationTest, DescribesItselfAndIsInTheFactory) {
+  const BayesianOptimization bo;
+  EXPECT_EQ(bo.name(), "bo");
+  EXPECT_TRUE(bo.tolerates_noise());
+  EXPECT_FALSE(bo.uses_gradient());
+  EXPECT_EQ(MakeEstimator("bo")->name(), "bo");
+  const std::vector<std::string> known = KnownEstimators();
+  EXPECT_NE(std::find(known.begin(), known.end(), "bo"), known.end());
+}
+
+}  // namespace
+}  // namespace glimpse
