@@ -3,3 +3,7 @@ add_executable(engine_benchmark engine_benchmark.cc)
 target_link_libraries(engine_benchmark PRIVATE glimpse_estimators benchmark::benchmark)
 add_executable(bayesian_optimization_benchmark bayesian_optimization_benchmark.cc)
 target_link_libraries(bayesian_optimization_benchmark PRIVATE glimpse_estimators benchmark::benchmark)
+
+# Every estimator on every paper scenario: a Markdown table and SVG convergence plots.
+add_executable(estimator_benchmark estimator_benchmark.cc)
+target_link_libraries(estimator_benchmark PRIVATE glimpse_estimators CLI11::CLI11)

@@ -1,5 +1,5 @@
 // Per-iteration overhead of GP Bayesian optimisation, the objective excluded: fitting
-// the GP hyperparameters (8 random starts, L-BFGS from the best 3) and choosing the
+// the GP hyperparameters (8 random starts, L-BFGS from the best 2) and choosing the
 // next point (2000 candidates, 3 refined by compass search, the recommendation
 // refined) with 100 observations in 3 dimensions (target: < 50 ms on 2 cores).
 //   BM_BoIterationCold   a fresh GP: no warm start
@@ -73,8 +73,8 @@ void BM_BoIterationWarm(benchmark::State& state) {
   const BayesianOptimization::Options o;
   const RandomStream rng(kSeed, RandomStream::Purpose::kEstimator);
   GaussianProcess gp = MakeGp(o);
-  auto previous = internal::ProposeNext(o, rng, 0, data.x, data.y, data.noise_var,
-                                        nullptr, &gp);
+  auto previous =
+      internal::ProposeNext(o, rng, 0, data.x, data.y, data.noise_var, nullptr, &gp);
   uint32_t iteration = 1;
   for (auto _ : state) {
     auto p = internal::ProposeNext(o, rng, iteration++, data.x, data.y, data.noise_var,

@@ -139,8 +139,8 @@ std::optional<Proposal> ProposeNext(const BayesianOptimization::Options& o,
   const double out_std = gp->output_std();
   const double step = std::min(0.1, 0.5 * std::pow(o.candidates, -1.0 / d));
 
-  const Eigen::MatrixXd candidates = LatinHypercube(rng, kCandidateStream, iteration,
-                                                    o.candidates, d);
+  const Eigen::MatrixXd candidates =
+      LatinHypercube(rng, kCandidateStream, iteration, o.candidates, d);
   Eigen::VectorXd c_mean, c_var, x_mean;
   gp->Predict(candidates, &c_mean, &c_var);
   gp->Predict(x, &x_mean, nullptr);
@@ -168,7 +168,8 @@ std::optional<Proposal> ProposeNext(const BayesianOptimization::Options& o,
                     &p.recommendation, p.recommendation_mean, step, o.refine_evaluations);
 
   // The acquisition, in standardised units.
-  const bool ei = o.acquisition == BayesianOptimization::Acquisition::kExpectedImprovement;
+  const bool ei =
+      o.acquisition == BayesianOptimization::Acquisition::kExpectedImprovement;
   const double log_out_std = std::log(out_std);
   auto log_ei = [&](double mean, double var) {
     return LogExpectedImprovement(mean, std::sqrt(var), incumbent) - log_out_std;
@@ -244,11 +245,13 @@ bool BayesianOptimization::Options::IsValid(std::string* why) const {
   if (!(stall_tolerance > 0.0 && stall_tolerance < 1.0))
     return fail(Format("stall_tolerance = %g; must be in (0, 1)", stall_tolerance));
   if (!(std::isfinite(non_finite_margin) && non_finite_margin > 0.0))
-    return fail(Format("non_finite_margin = %g; must be finite and > 0", non_finite_margin));
+    return fail(
+        Format("non_finite_margin = %g; must be finite and > 0", non_finite_margin));
   if (hyperparameter_starts < 0)
     return fail(integer("hyperparameter_starts", hyperparameter_starts, "must be >= 0"));
   if (hyperparameter_searches < 1)
-    return fail(integer("hyperparameter_searches", hyperparameter_searches, "must be >= 1"));
+    return fail(
+        integer("hyperparameter_searches", hyperparameter_searches, "must be >= 1"));
   return true;
 }
 
@@ -311,12 +314,14 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
   // 1. The design: the start, then a Latin hypercube. One evaluation is kept for the
   // recommendation whenever the budget allows.
   const int budget = options.max_evaluations >= 2 ? options.max_evaluations - 1 : 1;
-  const int design = std::min(o.initial_points > 0 ? o.initial_points : 2 * d + 2, budget);
+  const int design =
+      std::min(o.initial_points > 0 ? o.initial_points : 2 * d + 2, budget);
   Eigen::VectorXd u_start(d);
   for (int k = 0; k < d; ++k)
     u_start(k) = (problem.start[problem.estimated[k]] - lo(k)) / width(k);
   summary.initial_value = observe(u_start);
-  const Eigen::MatrixXd lhs = internal::LatinHypercube(rng, kDesignStream, 0, design - 1, d);
+  const Eigen::MatrixXd lhs =
+      internal::LatinHypercube(rng, kDesignStream, 0, design - 1, d);
   for (int i = 0; i < lhs.rows(); ++i) observe(lhs.row(i).transpose());
 
   // 2. The loop: fit, recommend, check the stops, evaluate the next point.
@@ -346,13 +351,14 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
         y(i) = std::isfinite(values[i]) ? values[i] : worst - margin;
         noise_var(i) = noise[i];
       }
-      const std::optional<internal::Proposal> proposal = internal::ProposeNext(
-          o, rng, static_cast<uint32_t>(it), x, y, noise_var,
-          recommendation ? &*recommendation : nullptr, &gp);
+      const std::optional<internal::Proposal> proposal =
+          internal::ProposeNext(o, rng, static_cast<uint32_t>(it), x, y, noise_var,
+                                recommendation ? &*recommendation : nullptr, &gp);
       if (!proposal) {
         summary.termination = TerminationType::kFailure;
-        summary.message = "the Gaussian process could not be fitted (covariance not "
-                          "positive definite with jitter up to 1e-2)";
+        summary.message =
+            "the Gaussian process could not be fitted (covariance not "
+            "positive definite with jitter up to 1e-2)";
         break;
       }
       if (recommendation) {
@@ -384,10 +390,9 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
     }
     if (o.ei_tolerance > 0.0 && log_max_ei < std::log(o.ei_tolerance)) {
       summary.termination = TerminationType::kConverged;
-      summary.message =
-          "converged: the largest expected improvement, " +
-          Format("%.3g x output std, is below ei_tolerance = %g", std::exp(log_max_ei),
-                 o.ei_tolerance);
+      summary.message = "converged: the largest expected improvement, " +
+                        Format("%.3g x output std, is below ei_tolerance = %g",
+                               std::exp(log_max_ei), o.ei_tolerance);
       break;
     }
     if (it >= o.max_iterations) {
@@ -397,11 +402,10 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
     }
     if (summary.evaluations >= budget) {
       summary.termination = TerminationType::kMaxEvaluations;
-      summary.message = "reached max_evaluations = " +
-                        std::to_string(options.max_evaluations) +
-                        (options.max_evaluations >= 2
-                             ? " (the last one evaluates the recommendation)"
-                             : "");
+      summary.message =
+          "reached max_evaluations = " + std::to_string(options.max_evaluations) +
+          (options.max_evaluations >= 2 ? " (the last one evaluates the recommendation)"
+                                        : "");
       break;
     }
     observe(next);
@@ -430,8 +434,9 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
       summary.final_value = value;
       return result;
     }
-    summary.message += "; the recommendation's value was non-finite, so the result is "
-                       "the evaluated point with the best posterior mean";
+    summary.message +=
+        "; the recommendation's value was non-finite, so the result is "
+        "the evaluated point with the best posterior mean";
   }
   int chosen = -1;
   double chosen_mean = -kInf;

@@ -22,17 +22,18 @@
 // iterations (kNoImprovement). The result is the last recommendation, and its
 // log_likelihood is the objective evaluated there (one more evaluation, counted and
 // kept in the budget). summary.trace holds, after each iteration, the recommendation
-// and its posterior mean.
+// and its posterior mean. problem.focus is never called: any point of the box may be
+// evaluated next.
 //
 // Draws are addressed by (seed, stream, iteration, index): the same seed gives the same
 // run, whatever the thread count of the objective.
 //
 //   BayesianOptimization bo(BayesianOptimization::Options::Paper());
-//   EstimateResult result = bo.Estimate(problem, EstimatorOptions{.seed = 7});
+//   EstimatorOptions options;  options.seed = 7;
+//   EstimateResult result = bo.Estimate(problem, options);
 #pragma once
 
 #include <Eigen/Dense>
-
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -51,8 +52,8 @@ class BayesianOptimization final : public Estimator {
   };
 
   struct Options {
-    int initial_points = 0;        // the start and a Latin hypercube; 0 means 2 dim + 2
-    int max_iterations = 100;      // acquisition-chosen evaluations after the design
+    int initial_points = 0;    // the start and a Latin hypercube; 0 means 2 dim + 2
+    int max_iterations = 100;  // acquisition-chosen evaluations after the design
     Acquisition acquisition = Acquisition::kExpectedImprovement;
     double kappa = 2.576;          // UCB weight of the posterior sd, >= 0
     int candidates = 2000;         // Latin-hypercube candidates per iteration, >= 1
@@ -60,9 +61,9 @@ class BayesianOptimization final : public Estimator {
     int refine_evaluations = 100;  // model evaluations per compass search, >= 0
     double ei_tolerance = 1e-6;    // stop when max EI < this x output std; 0: never
     int stall_iterations = 10;     // stop after this many still recommendations; 0: never
-    double stall_tolerance = 1e-3;  // "still": moved < this x box width, in (0, 1)
-    double non_finite_margin = 0.5;  // of the finite range (or of max(1, |worst|)), > 0
-    int hyperparameter_starts = 8;   // random starts of the GP fit, >= 0
+    double stall_tolerance = 1e-3;    // "still": moved < this x box width, in (0, 1)
+    double non_finite_margin = 0.5;   // of the finite range (or of max(1, |worst|)), > 0
+    int hyperparameter_starts = 8;    // random starts of the GP fit, >= 0
     int hyperparameter_searches = 2;  // L-BFGS runs from the best starts, >= 1
 
     bool IsValid(std::string* why) const;
@@ -103,10 +104,10 @@ Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_
                                int m, int d);
 
 struct Proposal {
-  Eigen::VectorXd next;            // where to evaluate, unit box
-  Eigen::VectorXd recommendation;  // maximiser of the posterior mean, unit box
+  Eigen::VectorXd next;              // where to evaluate, unit box
+  Eigen::VectorXd recommendation;    // maximiser of the posterior mean, unit box
   double recommendation_mean = 0.0;  // the posterior mean there, units of y
-  double log_max_ei = 0.0;         // log of the largest EI seen / output std
+  double log_max_ei = 0.0;           // log of the largest EI seen / output std
 };
 
 // One iteration's model work (the per-iteration overhead the benchmark measures): fit

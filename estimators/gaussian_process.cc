@@ -5,6 +5,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <utility>
+#include <vector>
 
 #include "inference/random_stream.h"
 
@@ -29,7 +30,7 @@ constexpr double kMinRelativePivot = 1e-12;
 // L-BFGS settings.
 constexpr int kLbfgsMemory = 6;
 constexpr double kGradientTolerance = 1e-5;
-constexpr double kRelativeDecreaseTolerance = 1e-9;
+constexpr double kRelativeDecreaseTolerance = 1e-8;
 constexpr double kMaxStep = 2.0;  // per coordinate and iteration, in log units
 constexpr int kMaxBacktracks = 30;
 constexpr double kArmijo = 1e-4;
@@ -44,9 +45,9 @@ constexpr int kPredictBlock = 256;
 // value(x) returns f(x) (+inf where undefined); gradient(g) fills the gradient at the
 // point of the last value call.
 template <typename Value, typename Gradient>
-double MinimiseInBox(const Value& value, const Gradient& gradient, const Eigen::VectorXd& lo,
-                     const Eigen::VectorXd& hi, Eigen::VectorXd* x, int max_iterations,
-                     int* evaluations) {
+double MinimiseInBox(const Value& value, const Gradient& gradient,
+                     const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                     Eigen::VectorXd* x, int max_iterations, int* evaluations) {
   const Eigen::Index n = x->size();
   *x = x->cwiseMax(lo).cwiseMin(hi);
   Eigen::VectorXd g(n), g_new(n), x_new(n), pg(n);
@@ -184,7 +185,8 @@ void GaussianProcess::SetInputs(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   const Eigen::Index n = x.rows(), d = x.cols();
   if (n < 1 || d < 1)
     throw std::invalid_argument("gaussian_process: x is " + std::to_string(n) + " x " +
-                                std::to_string(d) + "; need at least one point and one "
+                                std::to_string(d) +
+                                "; need at least one point and one "
                                 "dimension");
   if (y.size() != n)
     throw std::invalid_argument("gaussian_process: y has " + std::to_string(y.size()) +
@@ -246,11 +248,12 @@ bool GaussianProcess::Factorise(const Hyperparameters& h, Factorisation* f) cons
     f->llt.compute(kj);  // reads the lower half only
     if (f->llt.info() != Eigen::Success) continue;
     const Eigen::VectorXd pivots = f->llt.matrixLLT().diagonal();
-    if (!(pivots.array().square().minCoeff() > kMinRelativePivot * max_diagonal)) continue;
+    if (!(pivots.array().square().minCoeff() > kMinRelativePivot * max_diagonal))
+      continue;
     f->jitter = jitter;
     f->alpha = f->llt.solve(y_s_);
-    f->log_marginal_likelihood = -0.5 * y_s_.dot(f->alpha) -
-                                 pivots.array().log().sum() - 0.5 * n * kLog2Pi;
+    f->log_marginal_likelihood =
+        -0.5 * y_s_.dot(f->alpha) - pivots.array().log().sum() - 0.5 * n * kLog2Pi;
     return std::isfinite(f->log_marginal_likelihood);
   }
   return false;
@@ -286,11 +289,12 @@ void GaussianProcess::Gradient(const Hyperparameters& h, const Factorisation& f,
 double GaussianProcess::LogMarginalLikelihood(const Hyperparameters& h,
                                               Eigen::VectorXd* gradient) const {
   if (x_.size() == 0)
-    throw std::logic_error("gaussian_process: LogMarginalLikelihood before Fit or SetData");
+    throw std::logic_error(
+        "gaussian_process: LogMarginalLikelihood before Fit or SetData");
   if (h.log_length_scales.size() != dim())
-    throw std::invalid_argument("gaussian_process: " +
-                                std::to_string(h.log_length_scales.size()) +
-                                " length scales for dimension " + std::to_string(dim()));
+    throw std::invalid_argument(
+        "gaussian_process: " + std::to_string(h.log_length_scales.size()) +
+        " length scales for dimension " + std::to_string(dim()));
   Factorisation f;
   if (!Factorise(h, &f)) return -kInf;
   if (gradient != nullptr) Gradient(h, f, gradient);
@@ -302,9 +306,9 @@ bool GaussianProcess::SetData(const Eigen::MatrixXd& x, const Eigen::VectorXd& y
                               const Hyperparameters& hyperparameters) {
   SetInputs(x, y, noise_var);
   if (hyperparameters.log_length_scales.size() != dim())
-    throw std::invalid_argument("gaussian_process: " +
-                                std::to_string(hyperparameters.log_length_scales.size()) +
-                                " length scales for dimension " + std::to_string(dim()));
+    throw std::invalid_argument(
+        "gaussian_process: " + std::to_string(hyperparameters.log_length_scales.size()) +
+        " length scales for dimension " + std::to_string(dim()));
   Factorisation f;
   if (!Factorise(hyperparameters, &f)) return false;
   hyperparameters_ = hyperparameters;
@@ -344,9 +348,12 @@ bool GaussianProcess::Fit(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
     for (int k = 0; k < m; ++k) {
       const double u = rng.Uniforms(kStartStream, static_cast<uint32_t>(s),
                                     static_cast<uint32_t>(k / 4))[k % 4];
-      if (k < d) theta(k) = log_uniform(u, kStartMinLength, kStartMaxLength);
-      else if (k == d) theta(k) = log_uniform(u, kStartMinSignal, kStartMaxSignal);
-      else theta(k) = log_uniform(u, kStartMinNugget, kStartMaxNugget);
+      if (k < d)
+        theta(k) = log_uniform(u, kStartMinLength, kStartMaxLength);
+      else if (k == d)
+        theta(k) = log_uniform(u, kStartMinSignal, kStartMaxSignal);
+      else
+        theta(k) = log_uniform(u, kStartMinNugget, kStartMaxNugget);
     }
     starts.push_back(theta);
   }
@@ -376,7 +383,8 @@ bool GaussianProcess::Fit(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
   double best = -kInf;
   Eigen::VectorXd best_theta;
   evaluations_ = static_cast<int>(starts.size());
-  const int searches = std::min<int>(options_.local_searches, static_cast<int>(order.size()));
+  const int searches =
+      std::min<int>(options_.local_searches, static_cast<int>(order.size()));
   for (int s = 0; s < searches; ++s) {
     if (!std::isfinite(screen[order[s]])) break;
     Eigen::VectorXd theta = starts[order[s]];
@@ -441,7 +449,8 @@ void GaussianProcess::KernelColumns(const Eigen::Ref<const Eigen::MatrixXd>& poi
 }
 
 double GaussianProcess::PredictMean(const Eigen::VectorXd& point) const {
-  if (!fitted_) throw std::logic_error("gaussian_process: Predict before a successful Fit");
+  if (!fitted_)
+    throw std::logic_error("gaussian_process: Predict before a successful Fit");
   if (point.size() != dim())
     throw std::invalid_argument("gaussian_process: point of dimension " +
                                 std::to_string(point.size()) + "; the model has " +
@@ -452,7 +461,8 @@ double GaussianProcess::PredictMean(const Eigen::VectorXd& point) const {
 }
 
 GaussianProcess::Prediction GaussianProcess::Predict(const Eigen::VectorXd& point) const {
-  if (!fitted_) throw std::logic_error("gaussian_process: Predict before a successful Fit");
+  if (!fitted_)
+    throw std::logic_error("gaussian_process: Predict before a successful Fit");
   if (point.size() != dim())
     throw std::invalid_argument("gaussian_process: point of dimension " +
                                 std::to_string(point.size()) + "; the model has " +
@@ -470,7 +480,8 @@ GaussianProcess::Prediction GaussianProcess::Predict(const Eigen::VectorXd& poin
 
 void GaussianProcess::Predict(const Eigen::MatrixXd& points, Eigen::VectorXd* mean,
                               Eigen::VectorXd* variance) const {
-  if (!fitted_) throw std::logic_error("gaussian_process: Predict before a successful Fit");
+  if (!fitted_)
+    throw std::logic_error("gaussian_process: Predict before a successful Fit");
   if (points.cols() != dim())
     throw std::invalid_argument("gaussian_process: points of dimension " +
                                 std::to_string(points.cols()) + "; the model has " +
@@ -489,7 +500,8 @@ void GaussianProcess::Predict(const Eigen::MatrixXd& points, Eigen::VectorXd* me
     if (variance == nullptr) continue;
     llt_.matrixL().solveInPlace(ks);
     variance->segment(first, m) =
-        (s2 - ks.colwise().squaredNorm().transpose().array()).max(0.0) * (y_std_ * y_std_);
+        (s2 - ks.colwise().squaredNorm().transpose().array()).max(0.0) *
+        (y_std_ * y_std_);
   }
 }
 

@@ -3,7 +3,7 @@
 // Model, on standardised outputs y_s = (y - mean(y)) / std(y):
 //   y_s,i = f(x_i) + e_i,   f ~ GP(0, k),   e_i ~ N(0, noise_i / std(y)^2 + nugget),
 //   k(x, x') = s2 (1 + sqrt(5) r + 5 r^2 / 3) exp(-sqrt(5) r),
-//   r^2 = sum_k (x_k - x'_k)^2 / l_k^2                 (Matern 5/2, one l_k per dimension)
+//   r^2 = sum_k (x_k - x'_k)^2 / l_k^2          (Matern 5/2, one l_k per dimension)
 // noise_i are known variances in the units of y (a Monte Carlo standard error squared);
 // s2 (signal variance) and the nugget are in standardised units. The hyperparameters
 // (log l_1..log l_d, log s2, log nugget) maximise the log marginal likelihood
@@ -27,7 +27,6 @@
 #pragma once
 
 #include <Eigen/Dense>
-
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -48,18 +47,18 @@ class GaussianProcess {
   static constexpr double kLastJitter = 1e-2;
 
   struct Options {
-    uint64_t seed = 1;           // the random starts of the hyperparameter search
-    int starts = 8;              // random starts, screened by their marginal likelihood
-    int local_searches = 2;      // L-BFGS runs from the best starts (the default start,
-                                 // and a warm start when given, always compete)
-    int max_lbfgs_iterations = 60;  // per local search
+    uint64_t seed = 1;       // the random starts of the hyperparameter search
+    int starts = 8;          // random starts, screened by their marginal likelihood
+    int local_searches = 2;  // L-BFGS runs from the best starts (the default start,
+                             // and a warm start when given, always compete)
+    int max_lbfgs_iterations = 40;  // per local search
 
     bool IsValid(std::string* why) const;
   };
 
   struct Hyperparameters {
-    Eigen::VectorXd log_length_scales;  // one per input dimension
-    double log_signal_variance = 0.0;   // standardised units
+    Eigen::VectorXd log_length_scales;        // one per input dimension
+    double log_signal_variance = 0.0;         // standardised units
     double log_nugget = -13.815510557964274;  // log(1e-6)
 
     int size() const { return static_cast<int>(log_length_scales.size()) + 2; }
@@ -77,7 +76,7 @@ class GaussianProcess {
   // Throws std::invalid_argument when options.IsValid fails.
   explicit GaussianProcess(const Options& options);
 
-  // Where the search starts when no warm start is given: every length scale 0.3,
+  // The fixed start that joins the random ones in every Fit: every length scale 0.3,
   // s2 = 1, nugget 1e-4.
   static Hyperparameters DefaultHyperparameters(int dim);
 
@@ -112,7 +111,7 @@ class GaussianProcess {
   int size() const { return static_cast<int>(x_.cols()); }
   int dim() const { return static_cast<int>(x_.rows()); }
   const Hyperparameters& hyperparameters() const { return hyperparameters_; }
-  double jitter() const { return jitter_; }  // added in the last conditioning
+  double jitter() const { return jitter_; }             // added in the last conditioning
   int fit_evaluations() const { return evaluations_; }  // likelihoods in the last Fit
   double output_mean() const { return y_mean_; }
   double output_std() const { return y_std_; }
@@ -135,18 +134,18 @@ class GaussianProcess {
                      Eigen::MatrixXd* ks) const;
 
   Options options_;
-  Eigen::MatrixXd x_;         // d x n: one point per column
-  Eigen::VectorXd y_s_;       // standardised outputs
-  Eigen::VectorXd noise_s_;   // standardised known noise variances
-  Eigen::MatrixXd sq_diff_;   // d x pairs: (x_ik - x_jk)^2 for pairs i < j, i major
+  Eigen::MatrixXd x_;        // d x n: one point per column
+  Eigen::VectorXd y_s_;      // standardised outputs
+  Eigen::VectorXd noise_s_;  // standardised known noise variances
+  Eigen::MatrixXd sq_diff_;  // d x pairs: (x_ik - x_jk)^2 for pairs i < j, i major
   double y_mean_ = 0.0;
   double y_std_ = 1.0;
 
   bool fitted_ = false;
   Hyperparameters hyperparameters_;
   Eigen::LLT<Eigen::MatrixXd> llt_;  // of K + jitter I
-  Eigen::VectorXd alpha_;     // K^-1 y_s
-  Eigen::VectorXd inv_l2_;    // 1 / l_k^2 at the fit
+  Eigen::VectorXd alpha_;            // K^-1 y_s
+  Eigen::VectorXd inv_l2_;           // 1 / l_k^2 at the fit
   double jitter_ = 0.0;
   int evaluations_ = 0;
   double log_marginal_likelihood_ = -std::numeric_limits<double>::infinity();

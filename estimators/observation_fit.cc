@@ -16,6 +16,9 @@ Objective LikelihoodObjective(const TrajectoryLikelihood& engine) {
 
 namespace {
 
+// Half-width, as a fraction of the bounds, of the box the intervals are first sought in.
+constexpr double kUncertaintyWindow = 0.05;
+
 // Evaluates on an engine restricted to the estimator's latest focus box, rebuilt each
 // time some coordinate's width has at least halved; points outside it go to the full
 // engine. Both agree to rounding (TrajectoryLikelihood::Restricted), and the sequence
@@ -127,9 +130,27 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   fit.estimate = estimator->Estimate(problem, options.estimator_options);
   fit.at_estimate = engine.Evaluate(fit.estimate.params);
   if (options.uncertainty && !options.likelihood.force_monte_carlo) {
-    const Uncertainty u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated,
-                                              problem.lower, problem.upper,
-                                              options.uncertainty_options);
+    // Intervals are far narrower than the box: work on an engine restricted to
+    // kUncertaintyWindow of the bounds around the estimate, and fall back to the full
+    // box if an interval reaches the window's edge.
+    std::vector<double> lo = problem.lower, hi = problem.upper;
+    for (int i : problem.estimated) {
+      const double w = kUncertaintyWindow * (problem.upper[i] - problem.lower[i]);
+      lo[i] = std::max(problem.lower[i], fit.estimate.params[i] - w);
+      hi[i] = std::min(problem.upper[i], fit.estimate.params[i] + w);
+    }
+    const TrajectoryLikelihood local = engine.Restricted(lo, hi);
+    Uncertainty u = EstimateUncertainty(local, fit.estimate.params, problem.estimated, lo, hi,
+                                        options.uncertainty_options);
+    bool at_edge = false;
+    for (size_t k = 0; k < problem.estimated.size(); ++k) {
+      const int i = problem.estimated[k];
+      at_edge = at_edge || (u.intervals[k].first <= lo[i] && lo[i] > problem.lower[i]) ||
+                (u.intervals[k].second >= hi[i] && hi[i] < problem.upper[i]);
+    }
+    if (at_edge)
+      u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated, problem.lower,
+                              problem.upper, options.uncertainty_options);
     fit.estimate.intervals = u.intervals;
     fit.estimate.correlation = u.correlation;
     fit.estimate.interval_method = u.method;

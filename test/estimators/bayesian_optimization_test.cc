@@ -42,7 +42,8 @@ double DirectLogEi(double mean, double sd, double incumbent) {
 double LongDoubleLogFactor(double z_in) {
   const long double z = z_in;
   const long double cdf = 0.5L * std::erfc(-z / std::sqrt(2.0L));
-  const long double pdf = std::exp(-0.5L * z * z) / std::sqrt(2.0L * 3.14159265358979323846L);
+  const long double pdf =
+      std::exp(-0.5L * z * z) / std::sqrt(2.0L * 3.14159265358979323846L);
   return static_cast<double>(std::log(z * cdf + pdf));
 }
 
@@ -50,7 +51,8 @@ TEST(LogExpectedImprovementTest, EqualsTheDirectFormulaWhereThatIsAccurate) {
   for (double z = -12.0; z <= 6.0; z += 0.125)
     for (double sd : {0.01, 1.0, 30.0}) {
       const double mean = 2.0 + z * sd;
-      EXPECT_NEAR(internal::LogExpectedImprovement(mean, sd, 2.0), DirectLogEi(mean, sd, 2.0),
+      EXPECT_NEAR(internal::LogExpectedImprovement(mean, sd, 2.0),
+                  DirectLogEi(mean, sd, 2.0),
                   kLogEiTolerance * std::max(1.0, std::abs(DirectLogEi(mean, sd, 2.0))))
           << "z = " << z << ", sd = " << sd;
     }
@@ -125,7 +127,8 @@ CountedProblem MakeProblem(std::function<double(const std::vector<double>&)> f,
     ++*calls;
     return ObjectiveValue{f(p), standard_error};
   };
-  for (size_t i = 0; i < lower.size(); ++i) c.problem.names.push_back("p" + std::to_string(i));
+  for (size_t i = 0; i < lower.size(); ++i)
+    c.problem.names.push_back("p" + std::to_string(i));
   c.problem.estimated = std::move(estimated);
   c.problem.lower = std::move(lower);
   c.problem.upper = std::move(upper);
@@ -134,7 +137,9 @@ CountedProblem MakeProblem(std::function<double(const std::vector<double>&)> f,
 }
 
 // A 1-D function with two local maxima on [0, 3]; the global one found on a fine grid.
-double TwoPeaks(double x) { return std::sin(3.0 * x) + 0.5 * std::cos(7.0 * x) - 0.1 * x; }
+double TwoPeaks(double x) {
+  return std::sin(3.0 * x) + 0.5 * std::cos(7.0 * x) - 0.1 * x;
+}
 
 TEST(BayesianOptimizationTest, FindsTheMaximumOfA1dFunction) {
   double best_x = 0.0, best = -1e300;
@@ -142,8 +147,9 @@ TEST(BayesianOptimizationTest, FindsTheMaximumOfA1dFunction) {
     const double x = 3.0 * i / 300000.0;
     if (TwoPeaks(x) > best) best = TwoPeaks(x), best_x = x;
   }
-  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); },
-                                 {0.0}, {3.0}, {2.0}, {0});
+  CountedProblem c =
+      MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); }, {0.0},
+                  {3.0}, {2.0}, {0});
   EstimatorOptions options;
   options.seed = 3;
   options.max_evaluations = kSmallBudget;
@@ -167,19 +173,21 @@ double NegativeBranin(double x1, double x2) {
 
 TEST(BayesianOptimizationTest, FindsTheMaximumOfNegativeBranin) {
   // A third parameter held fixed checks the mapping of `estimated`.
-  CountedProblem c = MakeProblem(
-      [](const std::vector<double>& p) { return NegativeBranin(p[0], p[2]); },
-      {-5.0, 0.0, 0.0}, {10.0, 1.0, 15.0}, {2.5, 0.25, 7.5}, {0, 2});
+  CountedProblem c =
+      MakeProblem([](const std::vector<double>& p) { return NegativeBranin(p[0], p[2]); },
+                  {-5.0, 0.0, 0.0}, {10.0, 1.0, 15.0}, {2.5, 0.25, 7.5}, {0, 2});
   EstimatorOptions options;
   options.seed = 1;
   options.max_evaluations = kSmallBudget;
   const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
-  EXPECT_NEAR(r.log_likelihood, -0.397887, kBraninValueTolerance) << r.summary.FullReport();
+  EXPECT_NEAR(r.log_likelihood, -0.397887, kBraninValueTolerance)
+      << r.summary.FullReport();
   const double optima[3][2] = {{-kPi, 12.275}, {kPi, 2.275}, {9.42478, 2.475}};
   double nearest = 1e300;
   for (const auto& o : optima)
-    nearest = std::min(nearest, std::max(std::abs(r.params[0] - o[0]),
-                                         std::abs(r.params[2] - o[1])) / 15.0);
+    nearest = std::min(
+        nearest,
+        std::max(std::abs(r.params[0] - o[0]), std::abs(r.params[2] - o[1])) / 15.0);
   EXPECT_LT(nearest, kBraninLocationTolerance) << r.summary.FullReport();
   EXPECT_EQ(r.params[1], 0.25);
   EXPECT_LE(r.summary.evaluations, kSmallBudget);
@@ -232,22 +240,25 @@ TEST(BayesianOptimizationTest, SameSeedGivesTheSameRun) {
 
 TEST(BayesianOptimizationTest, RespectsTheBudget) {
   for (int budget : {1, 2, 5, 7, 12}) {
-    CountedProblem c = MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; },
-                                   {-1.0}, {1.0}, {0.5}, {0});
+    CountedProblem c =
+        MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; }, {-1.0},
+                    {1.0}, {0.5}, {0});
     EstimatorOptions options;
     options.max_evaluations = budget;
     const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
     EXPECT_LE(r.summary.evaluations, budget);
     EXPECT_EQ(r.summary.evaluations, *c.calls);
-    EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations) << "budget " << budget;
+    EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations)
+        << "budget " << budget;
     EXPECT_THAT(r.summary.message, HasSubstr("max_evaluations"));
     EXPECT_TRUE(std::isfinite(r.log_likelihood));
   }
 }
 
 TEST(BayesianOptimizationTest, FillsTheTraceAndCallsProgress) {
-  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); },
-                                 {0.0}, {3.0}, {1.0}, {0});
+  CountedProblem c =
+      MakeProblem([](const std::vector<double>& p) { return TwoPeaks(p[0]); }, {0.0},
+                  {3.0}, {1.0}, {0});
   BayesianOptimization::Options o;
   o.max_iterations = 6;
   o.ei_tolerance = 0.0;
@@ -358,8 +369,9 @@ TEST(BayesianOptimizationTest, OptionsNameTheViolatedField) {
   // Estimate reports it, prefixed with the estimator's name.
   BayesianOptimization::Options bad;
   bad.kappa = -1.0;
-  CountedProblem c = MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; },
-                                 {-1.0}, {1.0}, {0.5}, {0});
+  CountedProblem c =
+      MakeProblem([](const std::vector<double>& p) { return -p[0] * p[0]; }, {-1.0},
+                  {1.0}, {0.5}, {0});
   try {
     BayesianOptimization(bad).Estimate(c.problem, EstimatorOptions());
     FAIL() << "expected std::invalid_argument";
@@ -375,9 +387,11 @@ TEST(BayesianOptimizationTest, PaperPresetHasTheToolboxSettings) {
   EXPECT_EQ(p.initial_points, 4);
   EXPECT_EQ(p.max_iterations, 45);
   // It runs all 45 iterations: 4 + 45 evaluations and one at the recommendation.
-  CountedProblem c = MakeProblem([](const std::vector<double>& v) { return TwoPeaks(v[0]); },
-                                 {0.0}, {3.0}, {1.0}, {0});
-  const EstimateResult r = BayesianOptimization(p).Estimate(c.problem, EstimatorOptions());
+  CountedProblem c =
+      MakeProblem([](const std::vector<double>& v) { return TwoPeaks(v[0]); }, {0.0},
+                  {3.0}, {1.0}, {0});
+  const EstimateResult r =
+      BayesianOptimization(p).Estimate(c.problem, EstimatorOptions());
   EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations);
   EXPECT_EQ(r.summary.iterations, 45);
   EXPECT_EQ(r.summary.evaluations, 50);

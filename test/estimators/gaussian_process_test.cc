@@ -22,7 +22,9 @@ constexpr double kFiniteDifferenceStep = 1e-5;
 constexpr double kGradientTolerance = 1e-5;
 
 double Smooth1d(double x) { return std::sin(6.0 * x) + 0.5 * x; }
-double Smooth2d(double a, double b) { return std::sin(3.0 * a) * std::cos(2.0 * b) + a * b; }
+double Smooth2d(double a, double b) {
+  return std::sin(3.0 * a) * std::cos(2.0 * b) + a * b;
+}
 
 TEST(GaussianProcessTest, InterpolatesNoiseFreeDataIn1d) {
   const int n = 9;
@@ -35,7 +37,8 @@ TEST(GaussianProcessTest, InterpolatesNoiseFreeDataIn1d) {
   GaussianProcess gp;
   ASSERT_TRUE(gp.Fit(x, y, Eigen::VectorXd()));
   for (int i = 0; i < n; ++i) {
-    const GaussianProcess::Prediction p = gp.Predict(Eigen::VectorXd(x.row(i).transpose()));
+    const GaussianProcess::Prediction p =
+        gp.Predict(Eigen::VectorXd(x.row(i).transpose()));
     EXPECT_NEAR(p.mean, y(i), kInterpolationTolerance) << "at x = " << x(i, 0);
     EXPECT_GE(p.variance, 0.0);
     EXPECT_LT(p.variance, kZeroVarianceTolerance) << "at x = " << x(i, 0);
@@ -61,7 +64,8 @@ TEST(GaussianProcessTest, InterpolatesNoiseFreeDataIn2dAndBatchAgreesWithSingle)
   for (int i = 0; i < n; ++i) {
     EXPECT_NEAR(mean(i), y(i), kInterpolationTolerance);
     EXPECT_LT(variance(i), kZeroVarianceTolerance);
-    const GaussianProcess::Prediction p = gp.Predict(Eigen::VectorXd(x.row(i).transpose()));
+    const GaussianProcess::Prediction p =
+        gp.Predict(Eigen::VectorXd(x.row(i).transpose()));
     EXPECT_NEAR(p.mean, mean(i), 1e-12);
     EXPECT_NEAR(p.variance, variance(i), 1e-12);
     EXPECT_NEAR(gp.PredictMean(Eigen::VectorXd(x.row(i).transpose())), mean(i), 1e-12);
@@ -112,10 +116,11 @@ TEST(GaussianProcessTest, HyperparameterFitImprovesTheMarginalLikelihood) {
   }
   GaussianProcess gp;
   ASSERT_TRUE(gp.Fit(x, y, Eigen::VectorXd()));
-  const double start = gp.LogMarginalLikelihood(GaussianProcess::DefaultHyperparameters(2));
+  const double start =
+      gp.LogMarginalLikelihood(GaussianProcess::DefaultHyperparameters(2));
   EXPECT_GT(gp.log_marginal_likelihood(), start + 1.0);
-  EXPECT_NEAR(gp.LogMarginalLikelihood(gp.hyperparameters()), gp.log_marginal_likelihood(),
-              1e-9);
+  EXPECT_NEAR(gp.LogMarginalLikelihood(gp.hyperparameters()),
+              gp.log_marginal_likelihood(), 1e-9);
   // ARD: the first input's length scale is the shorter.
   EXPECT_LT(gp.hyperparameters().log_length_scales(0),
             gp.hyperparameters().log_length_scales(1));
@@ -158,7 +163,8 @@ TEST(GaussianProcessTest, GradientMatchesFiniteDifferences) {
         (gp.LogMarginalLikelihood(GaussianProcess::Hyperparameters::FromVector(plus)) -
          gp.LogMarginalLikelihood(GaussianProcess::Hyperparameters::FromVector(minus))) /
         (2.0 * kFiniteDifferenceStep);
-    EXPECT_NEAR(gradient(k), numeric, kGradientTolerance * std::max(1.0, std::abs(numeric)))
+    EXPECT_NEAR(gradient(k), numeric,
+                kGradientTolerance * std::max(1.0, std::abs(numeric)))
         << "hyperparameter " << k;
   }
 }
