@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
           const int i = FindParameter(PaperAgentModel().observation->parameters(), f.estimated[k]);
           const double truth = f.truth.at(f.estimated[k]), est = f.estimate.params[i];
           const bool p = f.estimated[k] == "p_obs";
-          std::printf("| %s | %s | %s | %.6g | %.6f | %s%.4f%s | [%.6f, %.6f] | %d | %.2f |\n",
+          std::printf("| %s | %s | %s | %.6g | %.7g | %s%.4f%s | [%.7g, %.7g] | %d | %.2f |\n",
                       c.name.c_str(), e.c_str(), f.estimated[k].c_str(), truth, est,
                       est - truth >= 0 ? "+" : "", p ? est - truth : 100.0 * (est - truth) / truth,
                       p ? "" : "%", f.estimate.intervals[k].first, f.estimate.intervals[k].second,

@@ -263,6 +263,7 @@ BayesianOptimization::Options BayesianOptimization::Options::Paper() {
   o.max_iterations = 45;
   o.ei_tolerance = 0.0;
   o.stall_iterations = 0;
+  o.warp_outputs = false;
   return o;
 }
 
@@ -350,6 +351,11 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
         x.row(i) = points[i].transpose();
         y(i) = std::isfinite(values[i]) ? values[i] : worst - margin;
         noise_var(i) = noise[i];
+        if (o.warp_outputs) {  // y -> -log(1 + best - y), noise by the delta method
+          const double gap = 1.0 + best - y(i);
+          y(i) = -std::log(gap);
+          noise_var(i) /= gap * gap;
+        }
       }
       const std::optional<internal::Proposal> proposal =
           internal::ProposeNext(o, rng, static_cast<uint32_t>(it), x, y, noise_var,
@@ -370,15 +376,15 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
       recommendation_mean = proposal->recommendation_mean;
       next = proposal->next;
       log_max_ei = proposal->log_max_ei;
-      summary.trace.push_back(
-          {summary.evaluations, recommendation_mean, estimated(*recommendation)});
+      // The trace holds the best value observed (the GP's mean is in warped units).
+      summary.trace.push_back({summary.evaluations, best, estimated(*recommendation)});
     } else {
       for (int k = 0; k < d; ++k)
         next(k) = rng.Uniforms(kFallbackStream, static_cast<uint32_t>(it),
                                static_cast<uint32_t>(k / 4))[k % 4];
       summary.trace.push_back({summary.evaluations, -kInf, estimated(u_start)});
     }
-    if (options.progress) options.progress(it, summary.evaluations, recommendation_mean);
+    if (options.progress) options.progress(it, summary.evaluations, best);
 
     if (o.stall_iterations > 0 && still >= o.stall_iterations) {
       summary.termination = TerminationType::kNoImprovement;

@@ -65,6 +65,11 @@ class BayesianOptimization final : public Estimator {
     double non_finite_margin = 0.5;   // of the finite range (or of max(1, |worst|)), > 0
     int hyperparameter_starts = 8;    // random starts of the GP fit, >= 0
     int hyperparameter_searches = 2;  // L-BFGS runs from the best starts, >= 1
+    // Model -log(1 + best - y) instead of y. A trajectory log-likelihood spans many
+    // orders of magnitude (a cone too small costs millions of nats); the warp keeps
+    // the GP's attention on the region near the best, where the decision is made.
+    // The Paper() preset turns it off, as the toolbox has none.
+    bool warp_outputs = true;
 
     bool IsValid(std::string* why) const;
 

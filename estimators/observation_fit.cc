@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -87,6 +88,10 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   for (const auto& [name, range] : options.bounds)
     if (FindParameter(specs, name) < 0)
       throw std::invalid_argument("bounds given for unknown parameter '" + name + "'");
+  for (const auto& [name, value] : options.start)
+    if (std::find(options.parameters.begin(), options.parameters.end(), name) ==
+        options.parameters.end())
+      throw std::invalid_argument("start given for '" + name + "', which is not being estimated");
 
   for (size_t i = 0; i < specs.size(); ++i) {
     const bool estimated =
@@ -96,14 +101,22 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
     double lo = b != options.bounds.end() ? b->second.first : specs[i].lower;
     double hi = b != options.bounds.end() ? b->second.second : specs[i].upper;
     if (estimated) {
-      if (!(lo < hi)) {
+      if (!(std::isfinite(lo) && std::isfinite(hi) && lo < hi)) {
         std::ostringstream s;
         s << "bounds for " << specs[i].name << " are [" << lo << ", " << hi << "]; need lower < upper";
         throw std::invalid_argument(s.str());
       }
       problem.lower.push_back(lo);
       problem.upper.push_back(hi);
-      problem.start.push_back(0.5 * (lo + hi));
+      const auto st = options.start.find(specs[i].name);
+      const double start = st != options.start.end() ? st->second : 0.5 * (lo + hi);
+      if (!(start >= lo && start <= hi)) {
+        std::ostringstream s;
+        s << "start " << specs[i].name << " = " << start << " is outside its bounds [" << lo
+          << ", " << hi << "]";
+        throw std::invalid_argument(s.str());
+      }
+      problem.start.push_back(start);
     } else {
       const auto t = fit.truth.find(specs[i].name);
       if (t == fit.truth.end())

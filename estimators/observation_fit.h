@@ -26,6 +26,9 @@ struct FitOptions {
   std::vector<std::string> parameters = {"r_obs", "theta_obs"};  // to estimate
   // Search bounds by name; missing names use the model's default bounds.
   std::map<std::string, std::pair<double, double>> bounds;
+  // Start values by name for estimated parameters; missing names start at the
+  // middle of their bounds. Must lie inside the bounds.
+  std::map<std::string, double> start;
   EstimatorOptions estimator_options;
   LikelihoodOptions likelihood;
   bool uncertainty = true;  // attach intervals and correlation (estimators/uncertainty.h)

@@ -16,10 +16,59 @@ std::vector<std::string> SplitList(const std::string& list) {
   while (start <= list.size()) {
     const size_t comma = list.find(',', start);
     const std::string item = list.substr(start, comma == std::string::npos ? comma : comma - start);
-    if (item.empty()) throw std::invalid_argument("--params: empty name in '" + list + "'");
+    if (item.empty()) throw std::invalid_argument("empty item in the list '" + list + "'");
     out.push_back(item);
     if (comma == std::string::npos) break;
     start = comma + 1;
+  }
+  return out;
+}
+
+namespace {
+
+double ParseNumber(const std::string& text, const std::string& option, const std::string& item) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty() || !std::isfinite(v))
+    throw std::invalid_argument(option + ": '" + item + "' needs finite numbers");
+  return v;
+}
+
+std::pair<std::string, std::string> SplitAssignment(const std::string& item,
+                                                    const std::string& option) {
+  const size_t eq = item.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw std::invalid_argument(option + ": '" + item + "' is not NAME=VALUE");
+  return {item.substr(0, eq), item.substr(eq + 1)};
+}
+
+}  // namespace
+
+std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& list) {
+  std::map<std::string, std::pair<double, double>> out;
+  if (list.empty()) return out;
+  for (const std::string& item : SplitList(list)) {
+    const auto [name, range] = SplitAssignment(item, "--bounds");
+    const size_t colon = range.find(':');
+    if (colon == std::string::npos)
+      throw std::invalid_argument("--bounds: '" + item + "' is not NAME=LOW:HIGH");
+    out[name] = {ParseNumber(range.substr(0, colon), "--bounds", item),
+                 ParseNumber(range.substr(colon + 1), "--bounds", item)};
+  }
+  return out;
+}
+
+std::map<std::string, double> ParseValues(const std::string& list) {
+  std::map<std::string, double> out;
+  if (list.empty()) return out;
+  for (const std::string& item : SplitList(list)) {
+    const auto [name, value] = SplitAssignment(item, "--start");
+    out[name] = ParseNumber(value, "--start", item);
   }
   return out;
 }

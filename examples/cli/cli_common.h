@@ -22,6 +22,10 @@ void AddDemoCommand(CLI::App& app);
 // "r_obs,theta_obs" -> {"r_obs", "theta_obs"}; rejects empty names.
 std::vector<std::string> SplitList(const std::string& list);
 
+// "r_obs=10:100,theta_obs=0.2:0.9" -> {name: (lo, hi)}; "r_obs=50" -> {name: 50}.
+std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& list);
+std::map<std::string, double> ParseValues(const std::string& list);
+
 // Progress on stderr, overwritten in place when stderr is a terminal.
 void Progress(const std::string& what, size_t done, size_t total);
 void ProgressDone();

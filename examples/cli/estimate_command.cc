@@ -12,7 +12,7 @@ namespace glimpse::cli {
 
 void AddEstimateCommand(CLI::App& app) {
   struct Args {
-    std::string data, estimator = "cem", params = "r_obs,theta_obs", out;
+    std::string data, estimator = "cem", params = "r_obs,theta_obs", out, bounds, start;
     uint64_t seed = 1;
     int max_evaluations = 2000, threads = 0;
     bool json = false, force = false;
@@ -24,6 +24,9 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_option("--params", args->params,
                   "comma-separated parameters to estimate (default r_obs,theta_obs); the "
                   "others are fixed at the dataset's truth");
+  cmd->add_option("--bounds", args->bounds,
+                  "search bounds, e.g. r_obs=20:90,theta_obs=0.2:1 (default: the model's)");
+  cmd->add_option("--start", args->start, "start values, e.g. r_obs=50 (default: mid-bounds)");
   cmd->add_option("--seed", args->seed, "estimator seed (default 1)");
   cmd->add_option("--max-evaluations", args->max_evaluations, "objective budget (default 2000)");
   cmd->add_option("--threads", args->threads, "threads (default: all)");
@@ -37,6 +40,8 @@ void AddEstimateCommand(CLI::App& app) {
     FitOptions options;
     options.estimator = args->estimator;
     options.parameters = SplitList(args->params);
+    options.bounds = ParseBounds(args->bounds);
+    options.start = ParseValues(args->start);
     options.estimator_options.seed = args->seed;
     options.estimator_options.max_evaluations = args->max_evaluations;
     options.estimator_options.progress = [](int it, int evals, double best) {
@@ -52,15 +57,21 @@ void AddEstimateCommand(CLI::App& app) {
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }
-    std::printf("%-10s %14s %14s %12s\n", "parameter", "truth", "estimate", "error");
-    for (const std::string& name : fit.estimated) {
+    std::printf("%-10s %14s %14s %12s   %s\n", "parameter", "truth", "estimate", "error",
+                "95% interval");
+    for (size_t k = 0; k < fit.estimated.size(); ++k) {
+      const std::string& name = fit.estimated[k];
       const double e = j["estimate"][name].get<double>();
       const auto t = fit.truth.find(name);
+      char interval[96] = "-";
+      if (k < fit.estimate.intervals.size())
+        std::snprintf(interval, sizeof interval, "[%.8g, %.8g]", fit.estimate.intervals[k].first,
+                      fit.estimate.intervals[k].second);
       if (t != fit.truth.end())
-        std::printf("%-10s %14.6f %14.6f %+11.4f%%\n", name.c_str(), t->second, e,
-                    100.0 * (e - t->second) / t->second);
+        std::printf("%-10s %14.6f %14.6f %+11.4f%%   %s\n", name.c_str(), t->second, e,
+                    100.0 * (e - t->second) / t->second, interval);
       else
-        std::printf("%-10s %14s %14.6f %12s\n", name.c_str(), "-", e, "-");
+        std::printf("%-10s %14s %14.6f %12s   %s\n", name.c_str(), "-", e, "-", interval);
     }
     std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
   });

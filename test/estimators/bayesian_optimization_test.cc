@@ -179,7 +179,11 @@ TEST(BayesianOptimizationTest, FindsTheMaximumOfNegativeBranin) {
   EstimatorOptions options;
   options.seed = 1;
   options.max_evaluations = kSmallBudget;
-  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  // Branin is smooth and of modest range: model it unwarped (the default warp is for
+  // log-likelihoods spanning orders of magnitude).
+  BayesianOptimization::Options o;
+  o.warp_outputs = false;
+  const EstimateResult r = BayesianOptimization(o).Estimate(c.problem, options);
   EXPECT_NEAR(r.log_likelihood, -0.397887, kBraninValueTolerance)
       << r.summary.FullReport();
   const double optima[3][2] = {{-kPi, 12.275}, {kPi, 2.275}, {9.42478, 2.475}};

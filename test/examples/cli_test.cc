@@ -178,6 +178,36 @@ TEST_F(CliTest, EstimateRejectsUnknownNames) {
                      "max_evaluations");
 }
 
+TEST_F(CliTest, EstimateRejectsBadBoundsStartsAndMissingTruth) {
+  const std::string data = " --data " + Data().string();
+  ExpectOneLineError(Glimpse("estimate" + data + " --bounds r_obs=50:20"),
+                     "bounds for r_obs are [50, 20]");
+  ExpectOneLineError(Glimpse("estimate" + data + " --bounds r_obs=20:40 --start r_obs=50"),
+                     "start r_obs = 50 is outside its bounds [20, 40]");
+  ExpectOneLineError(Glimpse("estimate" + data + " --bounds bogus=1:2"), "unknown parameter 'bogus'");
+  ExpectOneLineError(Glimpse("estimate" + data + " --bounds r_obs=a:3"), "needs finite numbers");
+  auto meta = nlohmann::json::parse(Slurp(Data() / "meta.json"));
+  meta["truth"].erase("p_obs");
+  const auto no_truth = Corrupted("no_truth", "meta.json", meta.dump());
+  ExpectOneLineError(Glimpse("estimate --data " + no_truth.string() + " --params r_obs,theta_obs"),
+                     "no truth for p_obs");
+}
+
+TEST_F(CliTest, EstimateReportsIntervalsAndCorrelation) {
+  const CommandResult r = Glimpse("estimate --data " + Data().string() +
+                                  " --estimator cem+profile --params r_obs,theta_obs,p_obs "
+                                  "--max-evaluations 400 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* name : {"r_obs", "theta_obs", "p_obs"}) {
+    const auto& interval = j["interval"][name];
+    ASSERT_EQ(interval.size(), 2u) << name;
+    EXPECT_LE(interval[0].get<double>(), j["estimate"][name].get<double>()) << name;
+    EXPECT_GE(interval[1].get<double>(), j["estimate"][name].get<double>()) << name;
+    EXPECT_DOUBLE_EQ(j["correlation"][name][name].get<double>(), 1.0) << name;
+  }
+}
+
 TEST_F(CliTest, EvaluateRejectsABadEstimateFile) {
   const fs::path bad = dir_ / "bad_estimate.json";
   std::ofstream(bad) << R"({"estimate": {"r_obs": "wide"}})";
