@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "estimators/profile_estimator.h"
+#include "inference/profile_likelihood.h"
 #include "inference/smoothed_likelihood.h"
 
 namespace glimpse {
@@ -128,12 +129,8 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     // golden section within kFinishWindow of the smooth optimum for the others.
     EstimationProblem finish = problem;
     finish.start = result.params;
-    const auto& cands = problem.likelihood->cache().candidates;
     for (int i : problem.estimated) {
-      const bool threshold =
-          !cands.empty() && problem.likelihood->model().observation
-                                ->MembershipThreshold(cands[0], i, result.params).has_value();
-      if (threshold) continue;
+      if (HasThreshold(*problem.likelihood, i, result.params)) continue;
       const double w = kFinishWindow * (problem.upper[i] - problem.lower[i]);
       finish.lower[i] = std::max(problem.lower[i], result.params[i] - w);
       finish.upper[i] = std::min(problem.upper[i], result.params[i] + w);

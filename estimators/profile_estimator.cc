@@ -36,7 +36,6 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("profile: " + why);
   const TrajectoryLikelihood& engine = *problem.likelihood;
-  const auto& observation = *engine.model().observation;
   std::vector<double> x = problem.start;
   EstimateResult result;
   EstimatorSummary& summary = result.summary;
@@ -50,14 +49,12 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   double best = summary.initial_value;
   summary.termination = TerminationType::kMaxIterations;
   summary.message = "reached max_sweeps = " + std::to_string(options_.max_sweeps);
-  const bool has_candidates = !engine.cache().candidates.empty();
   for (int sweep = 0; sweep < options_.max_sweeps; ++sweep) {
     double moved = 0.0;
     for (int i : problem.estimated) {
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
       const double before = x[i];
-      if (has_candidates &&
-          observation.MembershipThreshold(engine.cache().candidates[0], i, x).has_value()) {
+      if (HasThreshold(engine, i, x)) {
         x[i] = ExactProfile(engine, x, i, lo, hi).Best();
         ++summary.evaluations;  // one sweep costs about one evaluation
       } else {

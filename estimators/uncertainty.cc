@@ -56,13 +56,9 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   if (!options.IsValid(&why)) throw std::invalid_argument("uncertainty: " + why);
   const double cut_drop = ProfileCut(options.level);
   const double best = engine.Evaluate(estimate).log_likelihood;
-  const auto& cands = engine.cache().candidates;
   Uncertainty u;
   std::vector<bool> threshold;
-  for (int i : estimated)
-    threshold.push_back(!cands.empty() && engine.model()
-                                              .observation->MembershipThreshold(cands[0], i, estimate)
-                                              .has_value());
+  for (int i : estimated) threshold.push_back(HasThreshold(engine, i, estimate));
   // Pass 1: each parameter with the others at the estimate.
   for (size_t a = 0; a < estimated.size(); ++a) {
     const int i = estimated[a];

@@ -12,3 +12,6 @@ set_target_properties(glimpse PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINA
 
 add_executable(custom_observation_model custom_observation_model.cc)
 target_link_libraries(custom_observation_model PRIVATE glimpse_estimators)
+
+add_executable(compare_estimators compare_estimators.cc)
+target_link_libraries(compare_estimators PRIVATE glimpse_estimators)

@@ -7,7 +7,8 @@
 //      a membership weight),
 //   2. simulate a dataset with it through the public simulator,
 //   3. estimate r_obs, theta_obs and decay with CEM through the public fitting API,
-// and print truth against estimate.
+// and print truth against estimate. It exits with 1 if r_obs or theta_obs is off by
+// more than 1%, so the test suite runs it as a check that the recipe works.
 //
 //   build/examples/custom_observation_model [trajectories]
 #include <cmath>
@@ -98,5 +99,7 @@ int main(int argc, char** argv) {
                 100.0 * (e - truth) / truth);
   }
   std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
+  for (int i : {0, 1})
+    if (std::abs(fit.estimate.params[i] / fit.truth.at(fit.names[i]) - 1.0) > 0.01) return 1;
   return 0;
 }

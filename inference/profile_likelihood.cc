@@ -34,6 +34,13 @@ std::pair<double, double> ProfileCurve::Interval(double drop) const {
   return {lo, hi};
 }
 
+bool HasThreshold(const TrajectoryLikelihood& engine, int index,
+                  std::span<const double> params) {
+  const auto& cands = engine.cache().candidates;
+  return !cands.empty() &&
+         engine.model().observation->MembershipThreshold(cands[0], index, params).has_value();
+}
+
 namespace {
 
 struct Event {
@@ -59,8 +66,7 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
   std::vector<double> at(params.begin(), params.end());
   at[index] = lower;
   const double p_obs = at.back();
-  if (!cache.candidates.empty() &&
-      !model.observation->MembershipThreshold(cache.candidates[0], index, at))
+  if (!cache.candidates.empty() && !HasThreshold(engine, index, at))
     throw std::invalid_argument("profile: the observation space has no threshold for " +
                                 specs[index].name);
 

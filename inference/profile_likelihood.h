@@ -35,6 +35,11 @@ struct ProfileCurve {
   std::pair<double, double> Interval(double drop) const;
 };
 
+// Whether the engine's observation space gives membership thresholds for parameter
+// `index` (so ExactProfile applies); false too when the dataset has no candidates.
+bool HasThreshold(const TrajectoryLikelihood& engine, int index,
+                  std::span<const double> params);
+
 // Throws std::invalid_argument if the model has no threshold for parameter `index`,
 // if the engine uses Monte Carlo, or if [lower, upper] leaves the engine's box.
 ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const double> params,

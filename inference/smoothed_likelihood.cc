@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "inference/parallel.h"
+#include "inference/subset_marginal.h"
 
 namespace glimpse {
 
@@ -38,6 +39,7 @@ SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, doubl
     std::vector<double> q, dq, g(n_par), dlogl;
     std::vector<int> index;
     size_t cand = cache.trajectory_candidates[i], table = cache.trajectory_tables[i];
+    size_t rel = cache.trajectory_relevant[i];
     for (size_t k = cache.trajectory_begin[i]; k < cache.trajectory_begin[i + 1]; ++k) {
       const internal::CachedStep& step = cache.steps[k];
       const size_t nc = step.num_candidates;
@@ -58,29 +60,61 @@ SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, doubl
       table += size_t{1} << nc;
       if (active == 0) {
         sum += step.log_policy_empty;
+        rel += step.num_relevant;
         continue;
       }
-      // L = sum_s w_s e_s with e_s = exp(log pi_s - m); dL/dq_j = sum_s dw_s/dq_j e_s.
+      // L = sum_s w_s e_s with e_s = exp(log pi_s - m); dL/dq_j = sum_s dw_s/dq_j e_s,
+      // where dw_s/dq_j = +-(w_s without j's factor). Over the step's relevant subsets
+      // when they are fewer and provably dominate (as in SparseLogMarginal), else all.
       const size_t na = index.size();
-      double m = -std::numeric_limits<double>::infinity();
-      for (uint64_t s = active;; s = (s - 1) & active) {
-        m = std::max(m, log_pi[s]);
-        if (s == 0) break;
-      }
-      double L = 0.0;
+      const std::span<const uint16_t> relevant(cache.relevant.data() + rel, step.num_relevant);
+      rel += step.num_relevant;
+      double m = -std::numeric_limits<double>::infinity(), L = 0.0;
       dlogl.assign(na, 0.0);
-      for (uint64_t s = active;; s = (s - 1) & active) {
+      auto accumulate = [&](uint64_t s) {
         const double e = std::exp(std::max(log_pi[s] - m, -745.0));
         double w = 1.0;
         for (size_t j = 0; j < na; ++j) w *= ((s >> index[j]) & 1u) ? q[j] : 1.0 - q[j];
         L += w * e;
         for (size_t j = 0; j < na; ++j) {
-          double w_rest = 1.0;  // product over the other active candidates
-          for (size_t l = 0; l < na; ++l)
-            if (l != j) w_rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
-          dlogl[j] += (((s >> index[j]) & 1u) ? w_rest : -w_rest) * e;
+          const bool in = (s >> index[j]) & 1u;
+          const double factor = in ? q[j] : 1.0 - q[j];
+          double rest;
+          if (factor > 1e-150) {
+            rest = w / factor;
+          } else {  // the factor is (nearly) 0: form the product without it
+            rest = 1.0;
+            for (size_t l = 0; l < na; ++l)
+              if (l != j) rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
+          }
+          dlogl[j] += (in ? rest : -rest) * e;
         }
-        if (s == 0) break;
+      };
+      bool done = false;
+      if (relevant.size() < (size_t{1} << na)) {
+        for (const uint16_t r : relevant)
+          if (!(r & ~active)) m = std::max(m, log_pi[r]);
+        if (std::isfinite(m)) {
+          for (const uint16_t r : relevant)
+            if (!(r & ~active)) accumulate(r);
+          double log_w_max = 0.0;
+          for (size_t j = 0; j < na; ++j) log_w_max += std::log(std::max(q[j], 1.0 - q[j]));
+          const double omitted = step.relevant_floor + log_w_max + na * 0.6931471805599453;
+          done = L > 0.0 && m + std::log(L) >= omitted + internal::kDominance;
+        }
+      }
+      if (!done) {
+        m = -std::numeric_limits<double>::infinity();
+        L = 0.0;
+        dlogl.assign(na, 0.0);
+        for (uint64_t s = active;; s = (s - 1) & active) {
+          m = std::max(m, log_pi[s]);
+          if (s == 0) break;
+        }
+        for (uint64_t s = active;; s = (s - 1) & active) {
+          accumulate(s);
+          if (s == 0) break;
+        }
       }
       if (!(L > 0.0)) {
         sum += -std::numeric_limits<double>::infinity();

@@ -13,9 +13,9 @@
 namespace glimpse {
 
 bool LikelihoodOptions::IsValid(std::string* why) const {
-  if (max_exact_candidates < 0 || max_exact_candidates > 20) {
+  if (max_exact_candidates < 0 || max_exact_candidates > 15) {
     *why = "max_exact_candidates = " + std::to_string(max_exact_candidates) +
-           "; must be in [0, 20]";
+           "; must be in [0, 15]";
     return false;
   }
   if (monte_carlo_draws < 1 || monte_carlo_draws > (1 << 20)) {

@@ -34,7 +34,7 @@
 namespace glimpse {
 
 struct LikelihoodOptions {
-  int max_exact_candidates = 12;   // K: enumerate up to 2^K detection subsets per step
+  int max_exact_candidates = 12;   // K in [0, 15]: enumerate up to 2^K subsets per step
   int monte_carlo_draws = 256;     // M: draws per step when not exact
   bool force_monte_carlo = false;  // Monte Carlo on every step with a candidate
   uint64_t seed = 0;               // addresses the Monte Carlo draws

@@ -98,11 +98,14 @@ std::optional<double> ConeObservationSpace::MembershipThreshold(
     const double r = params[0];
     if (d - R > r) return kInf;
     // Largest angular offset beyond the edge at which a sector of range r still
-    // touches the disc: tangency if the tangent point is in range, else the tip.
-    const double tangent = std::sqrt(d * d - R * R);
-    const double offset = tangent <= r
-                              ? std::asin(R / d)
-                              : std::acos(std::clamp((d * d + r * r - R * R) / (2 * d * r), -1.0, 1.0));
+    // touches the disc: tangency if the tangent point is in range, else the tip. The
+    // exact test's edge and tip branches use the centre itself, not the stored
+    // (single-precision) distance, so this does too.
+    const double dc = std::hypot(cx, cy);
+    const double tangent = std::sqrt(std::max(dc * dc - R * R, 0.0));
+    const double offset =
+        tangent <= r ? std::asin(std::min(R / dc, 1.0))
+                     : std::acos(std::clamp((dc * dc + r * r - R * R) / (2 * dc * r), -1.0, 1.0));
     return std::max(0.0, beta - offset);
   }
   return std::nullopt;

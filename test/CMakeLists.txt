@@ -14,3 +14,7 @@ target_compile_definitions(glimpse_tests PRIVATE GLIMPSE_CLI="$<TARGET_FILE:glim
 
 include(GoogleTest)
 gtest_discover_tests(glimpse_tests DISCOVERY_TIMEOUT 60)
+
+# The custom-observation-model recipe, end to end: exits non-zero if the estimate of
+# the user's model is off by more than 1%.
+add_test(NAME examples.custom_observation_model COMMAND custom_observation_model 40)

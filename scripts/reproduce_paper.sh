@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Reproduces the paper's four simulation tables with the command line: for each
+# paper scenario, simulate 500 trajectories, estimate the unknown parameter(s) with
+# the given estimators, regenerate the trajectories with the estimate on the same
+# layouts (fresh detection draws) and report the normalised Frechet distance.
+#
+#   scripts/reproduce_paper.sh [WORKDIR] [OBS_ESTIMATOR] [PROB_ESTIMATOR]
+# defaults: a temporary folder, cem, cem. Prints Markdown tables on stdout.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:-$(mktemp -d)}
+obs_estimator=${2:-cem}
+prob_estimator=${3:-cem}
+glimpse=build/glimpse
+mkdir -p "$work"
+
+field() { python3 -c "import json,sys; j=json.load(open('$1')); print($2)"; }
+
+echo "| scenario | truth | estimate ($obs_estimator / $prob_estimator) | error | normalised Frechet (mean +/- std) |"
+echo "|---|---|---|---|---|"
+for s in paper-obs-1 paper-obs-2 paper-obs-3 paper-obs-4 paper-prob-1 paper-prob-2 paper-prob-3 paper-prob-4; do
+  data="$work/$s"
+  [ -d "$data" ] || "$glimpse" simulate --scenario "$s" --trajectories 500 --seed 1 --out "$data" >/dev/null 2>&1
+  case $s in
+    paper-obs-*) params=r_obs,theta_obs; estimator=$obs_estimator ;;
+    *) params=p_obs; estimator=$prob_estimator ;;
+  esac
+  "$glimpse" estimate --data "$data" --estimator "$estimator" --params "$params" --seed 1 \
+    --json --out "$work/$s.fit.json" --force >/dev/null 2>"$work/$s.fit.log"
+  "$glimpse" evaluate --data "$data" --estimate "$work/$s.fit.json" --json >"$work/$s.eval.json" 2>/dev/null
+  truth=$(field "$work/$s.fit.json" "', '.join('%g' % j['truth'][k] for k in j['estimate'])")
+  est=$(field "$work/$s.fit.json" "', '.join('%.6g' % v for v in j['estimate'].values())")
+  err=$(field "$work/$s.fit.json" "', '.join(('%+.4f%%' % (100*(v/j['truth'][k]-1))) if k != 'p_obs' else ('%+.5f' % (v-j['truth'][k])) for k, v in j['estimate'].items())")
+  fr=$(field "$work/$s.eval.json" "'%.2f +/- %.2f' % (j['frechet_normalized']['mean'], j['frechet_normalized']['std'])")
+  echo "| $s | ($truth) | ($est) | $err | $fr |"
+done

@@ -1,0 +1,245 @@
+// Tests for estimators/profile_estimator.h: recovery of a small simulated dataset's
+// cone and p_obs by exact coordinate sweeps started near the truth, the invariants of
+// the sweep over several datasets, GoldenSectionMaximum, and option validation.
+#include "estimators/profile_estimator.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "estimators/observation_fit.h"
+#include "inference/profile_likelihood.h"
+#include "inference/simulator.h"
+#include "models/agent_model.h"
+#include "models/scenario.h"
+
+namespace glimpse {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Recovery on an 8-trajectory dataset: relative for the cone, absolute for p_obs.
+constexpr double kConeRelativeTolerance = 0.005;
+constexpr double kDetectionTolerance = 0.05;
+// Two evaluations of one log-likelihood that may sum in a different order.
+constexpr double kSameValueRelativeTolerance = 1e-9;
+constexpr double kGoldenTolerance = 1e-8;
+
+const std::vector<double> kTruth = {40.0, 0.45, 0.7};
+const std::vector<double> kLower = {20.0, 0.25, 0.3};
+const std::vector<double> kUpper = {70.0, 1.0, 1.0};
+const std::vector<double> kNearTruth = {42.0, 0.47, 0.6};
+
+std::shared_ptr<const Dataset> SmallData(uint64_t seed) {
+  Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
+  scenario.trajectories = 8;
+  scenario.max_steps = 1500;
+  SimulationOptions options;
+  options.seed = seed;
+  options.threads = 1;
+  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+}
+
+// One thread: the datasets are small, and a second thread only waits on a busy machine.
+TrajectoryLikelihood MakeEngine(std::shared_ptr<const Dataset> data) {
+  LikelihoodOptions options;
+  options.threads = 1;
+  return TrajectoryLikelihood(std::move(data), PaperAgentModel(), kLower, kUpper, options);
+}
+
+EstimationProblem JointProblem(const TrajectoryLikelihood& engine,
+                               const std::vector<double>& start = kNearTruth) {
+  EstimationProblem p;
+  p.objective = LikelihoodObjective(engine);
+  p.names = {"r_obs", "theta_obs", "p_obs"};
+  p.estimated = {0, 1, 2};
+  p.lower = kLower;
+  p.upper = kUpper;
+  p.start = start;
+  p.likelihood = &engine;
+  return p;
+}
+
+void ExpectRecovers(const std::vector<double>& params, const std::string& report) {
+  EXPECT_NEAR(params[0], kTruth[0], kConeRelativeTolerance * kTruth[0]) << report;
+  EXPECT_NEAR(params[1], kTruth[1], kConeRelativeTolerance * kTruth[1]) << report;
+  EXPECT_NEAR(params[2], kTruth[2], kDetectionTolerance) << report;
+}
+
+TEST(ProfileEstimatorTest, RecoversTheParametersFromNearTheTruth) {
+  const auto engine = MakeEngine(SmallData(1));
+  const EstimateResult r = ProfileEstimator().Estimate(JointProblem(engine), {});
+  const std::string report = r.summary.FullReport();
+  ASSERT_EQ(r.params.size(), 3u);
+  ExpectRecovers(r.params, report);
+  EXPECT_EQ(r.summary.estimator, "profile");
+  EXPECT_EQ(r.summary.termination, TerminationType::kConverged) << report;
+  // The reported value is the likelihood at the estimate, and beats the truth's.
+  const double at_estimate = engine.Evaluate(r.params).log_likelihood;
+  EXPECT_NEAR(r.log_likelihood, at_estimate, kSameValueRelativeTolerance * std::abs(at_estimate));
+  EXPECT_EQ(r.summary.final_value, r.log_likelihood);
+  const double at_truth = engine.Evaluate(kTruth).log_likelihood;
+  EXPECT_GE(r.log_likelihood, at_truth) << report;
+  EXPECT_GT(r.log_likelihood, r.summary.initial_value);
+}
+
+// Over several datasets: every sweep is exact along its axis, so the trace never goes
+// down, and the estimate is within the recovery tolerance. (The sweep maximises one
+// coordinate at a time: on some of these datasets it stops, or crawls, on the
+// diagonal ridge the r_obs/theta_obs crossings make, below the truth's value; what it
+// returns is then a coordinate-wise maximum, not the joint one.)
+TEST(ProfileEstimatorTest, SweepsNeverLoseAndLandNearTheTruth) {
+  for (uint64_t seed : {1, 2, 3, 4}) {
+    const auto engine = MakeEngine(SmallData(seed));
+    const EstimateResult r = ProfileEstimator().Estimate(JointProblem(engine), {});
+    const std::string report = "seed " + std::to_string(seed) + ": " + r.summary.FullReport();
+    ExpectRecovers(r.params, report);
+    ASSERT_FALSE(r.summary.trace.empty());
+    EXPECT_EQ(r.summary.trace.size(), static_cast<size_t>(r.summary.iterations));
+    EXPECT_GE(r.summary.trace.front().best_value, r.summary.initial_value) << report;
+    for (size_t k = 1; k < r.summary.trace.size(); ++k)
+      EXPECT_GE(r.summary.trace[k].best_value, r.summary.trace[k - 1].best_value) << report;
+    EXPECT_EQ(r.summary.trace.back().best_value, r.log_likelihood);
+    if (r.summary.termination == TerminationType::kConverged) {
+      // A coordinate-wise maximum: no threshold axis offers more.
+      for (int i = 0; i < 2; ++i) {
+        const ProfileCurve c = ExactProfile(engine, r.params, i, kLower[i], kUpper[i]);
+        EXPECT_LE(c.values[c.ArgMax()],
+                  r.log_likelihood + kSameValueRelativeTolerance * std::abs(r.log_likelihood))
+            << "axis " << i << ", " << report;
+      }
+    }
+  }
+}
+
+TEST(ProfileEstimatorTest, FixedParametersStayFixed) {
+  const auto engine = MakeEngine(SmallData(1));
+  EstimationProblem p = JointProblem(engine, {42.0, 0.45, 0.7});
+  p.estimated = {0};  // r_obs alone: one exact profile finds it
+  const EstimateResult r = ProfileEstimator().Estimate(p, {});
+  EXPECT_EQ(r.params[1], 0.45);
+  EXPECT_EQ(r.params[2], 0.7);
+  EXPECT_NEAR(r.params[0], kTruth[0], kConeRelativeTolerance * kTruth[0]);
+  EXPECT_EQ(r.params[0], ExactProfile(engine, std::vector<double>{42.0, 0.45, 0.7}, 0, kLower[0], kUpper[0]).Best());
+  EXPECT_EQ(r.summary.termination, TerminationType::kConverged);
+}
+
+TEST(ProfileEstimatorTest, IsDeterministic) {
+  const auto engine = MakeEngine(SmallData(2));
+  ProfileEstimator::Options o;
+  o.max_sweeps = 4;
+  const EstimateResult a = ProfileEstimator(o).Estimate(JointProblem(engine), {});
+  const EstimateResult b = ProfileEstimator(o).Estimate(JointProblem(engine), {});
+  EXPECT_EQ(a.params, b.params);
+  EXPECT_EQ(a.log_likelihood, b.log_likelihood);
+  EXPECT_EQ(a.summary.evaluations, b.summary.evaluations);
+}
+
+TEST(ProfileEstimatorTest, RespectsTheEvaluationBudget) {
+  const auto engine = MakeEngine(SmallData(2));
+  EstimatorOptions options;
+  options.max_evaluations = 50;
+  const EstimateResult r = ProfileEstimator().Estimate(JointProblem(engine), options);
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations) << r.summary.FullReport();
+  // A sweep is finished before the budget is checked: at most one sweep over.
+  EXPECT_LT(r.summary.evaluations, 50 + 60);
+}
+
+// ---------------------------------------------------------------------------------
+// GoldenSectionMaximum.
+
+TEST(GoldenSectionMaximumTest, FindsTheMaximumOfAConcaveFunction) {
+  int evaluations = 0;
+  const auto f = [&](double x) { return -(x - 1.234) * (x - 1.234) + 0.1 * std::sin(x); };
+  // The maximiser of f: f'(x) = -2 (x - 1.234) + 0.1 cos x = 0, by Newton.
+  double x_star = 1.234;
+  for (int k = 0; k < 50; ++k)
+    x_star -= (-2.0 * (x_star - 1.234) + 0.1 * std::cos(x_star)) / (-2.0 - 0.1 * std::sin(x_star));
+  int counted = 0;
+  const double x = GoldenSectionMaximum(
+      [&](double v) {
+        ++counted;
+        return f(v);
+      },
+      -3.0, 5.0, kGoldenTolerance, &evaluations);
+  EXPECT_NEAR(x, x_star, kGoldenTolerance);
+  EXPECT_EQ(evaluations, counted);  // every call is counted
+  // Golden section shrinks the bracket by 0.618 per evaluation.
+  const int expected = 2 + static_cast<int>(std::ceil(std::log(8.0 / kGoldenTolerance) /
+                                                      std::log(0.5 * (1.0 + std::sqrt(5.0)))));
+  EXPECT_NEAR(evaluations, expected, 2);
+}
+
+TEST(GoldenSectionMaximumTest, AddsToTheCounterAndHandlesMaximaAtTheBounds) {
+  int evaluations = 10;
+  const double hi = GoldenSectionMaximum([](double v) { return v; }, 0.0, 1.0, kGoldenTolerance,
+                                         &evaluations);
+  EXPECT_NEAR(hi, 1.0, kGoldenTolerance);
+  EXPECT_GT(evaluations, 10 + 2);
+  int more = 0;
+  const double lo = GoldenSectionMaximum([](double v) { return -v; }, 0.0, 1.0, kGoldenTolerance,
+                                         &more);
+  EXPECT_NEAR(lo, 0.0, kGoldenTolerance);
+  // A tolerance wider than the bracket: the better of the two interior points.
+  int few = 0;
+  const double coarse = GoldenSectionMaximum([](double v) { return -(v - 0.9) * (v - 0.9); },
+                                             0.0, 1.0, 2.0, &few);
+  EXPECT_EQ(few, 2);
+  EXPECT_NEAR(coarse, 0.618, 1e-3);
+}
+
+// ---------------------------------------------------------------------------------
+// Validation.
+
+std::string WhyInvalid(const ProfileEstimator::Options& o) {
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  return why;
+}
+
+TEST(ProfileEstimatorTest, OptionsValidationNamesTheOption) {
+  ProfileEstimator::Options o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.max_sweeps = 0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("max_sweeps"));
+  o = {};
+  o.tolerance = 0.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("tolerance must be > 0"));
+  EXPECT_THAT(WhyInvalid(o), ::testing::Not(HasSubstr("golden")));
+  o = {};
+  o.golden_tolerance = -1.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("golden_tolerance"));
+  o = {};
+  o.tolerance = std::nan("");
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("tolerance"));
+}
+
+TEST(ProfileEstimatorTest, EstimateRefusesBadOptionsAndAMissingEngine) {
+  const auto engine = MakeEngine(SmallData(1));
+  ProfileEstimator::Options o;
+  o.max_sweeps = 0;
+  try {
+    ProfileEstimator(o).Estimate(JointProblem(engine), {});
+    FAIL() << "max_sweeps = 0 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("profile: max_sweeps"));
+  }
+  EstimationProblem p = JointProblem(engine);
+  p.likelihood = nullptr;
+  try {
+    ProfileEstimator().Estimate(p, {});
+    FAIL() << "a problem without its engine was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("profile"));
+    EXPECT_THAT(std::string(e.what()), HasSubstr("EstimationProblem::likelihood"));
+  }
+}
+
+}  // namespace
+}  // namespace glimpse
