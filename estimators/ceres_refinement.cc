@@ -21,10 +21,12 @@ double Logistic(double u) { return 1.0 / (1.0 + std::exp(-u)); }
 // -smoothed log-likelihood per trajectory, in the unconstrained coordinates u.
 class SmoothedCost final : public ceres::FirstOrderFunction {
  public:
+  // Evaluations stop (Evaluate returns false, which ends the L-BFGS stage) once
+  // *evaluations reaches limit.
   SmoothedCost(const SmoothedLikelihood& smooth, const EstimationProblem& problem,
-               double temperature, double scale, int* evaluations)
+               double temperature, double scale, int* evaluations, int limit)
       : smooth_(smooth), problem_(problem), temperature_(temperature), scale_(scale),
-        evaluations_(evaluations) {}
+        evaluations_(evaluations), limit_(limit) {}
 
   std::vector<double> Full(const double* u) const {
     std::vector<double> x = problem_.start;
@@ -36,6 +38,7 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
   }
 
   bool Evaluate(const double* u, double* cost, double* gradient) const override {
+    if (*evaluations_ >= limit_) return false;
     const std::vector<double> x = Full(u);
     const SmoothedValue v = smooth_.Evaluate(x, temperature_);
     ++*evaluations_;
@@ -58,6 +61,7 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
   const EstimationProblem& problem_;
   double temperature_, scale_;
   int* evaluations_;
+  int limit_;
 };
 
 }  // namespace
@@ -93,8 +97,18 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
   const double scale = 1.0 / static_cast<double>(problem.likelihood->data().num_steps());
   std::string stages;
   int smooth_evaluations = 0;
+  // The budget counts hard and smooth evaluations alike; one hard evaluation per stage
+  // and the final one are kept back.
+  const int budget = options.max_evaluations;
+  auto used = [&] { return summary.evaluations + smooth_evaluations; };
+  bool out_of_budget = false;
   for (double t = options_.initial_temperature;;) {
-    auto* cost = new SmoothedCost(smooth, problem, t, scale, &smooth_evaluations);
+    const int smooth_limit = budget - summary.evaluations - 2;
+    if (smooth_evaluations >= smooth_limit) {
+      out_of_budget = true;
+      break;
+    }
+    auto* cost = new SmoothedCost(smooth, problem, t, scale, &smooth_evaluations, smooth_limit);
     ceres::GradientProblem gradient_problem(cost);  // takes ownership
     ceres::GradientProblemSolver::Options solver;
     solver.line_search_direction_type = ceres::LBFGS;
@@ -119,12 +133,19 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     t = std::max(t / options_.anneal_factor, options_.final_temperature);
   }
   result.params = SmoothedCost(smooth, problem, options_.final_temperature, scale,
-                               &smooth_evaluations).Full(u.data());
+                               &smooth_evaluations, 0).Full(u.data());
   summary.evaluations += smooth_evaluations;
+  smooth_evaluations = 0;
   summary.termination = TerminationType::kConverged;
   summary.message = "annealed L-BFGS (" + stages + ")";
 
-  if (options_.finish_on_hard) {
+  // The hard finish needs room for a few sweeps; without it, stop at the budget.
+  constexpr int kFinishBudget = 10;
+  if (out_of_budget || used() + kFinishBudget >= budget) {
+    summary.termination = TerminationType::kMaxEvaluations;
+    summary.message += "; stopped at max_evaluations = " + std::to_string(budget) +
+                       (options_.finish_on_hard ? ", before the hard finish" : "");
+  } else if (options_.finish_on_hard) {
     // Exact sweeps on the hard likelihood: the full profile for threshold parameters,
     // golden section within kFinishWindow of the smooth optimum for the others.
     EstimationProblem finish = problem;
@@ -135,7 +156,9 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
       finish.lower[i] = std::max(problem.lower[i], result.params[i] - w);
       finish.upper[i] = std::min(problem.upper[i], result.params[i] + w);
     }
-    const EstimateResult hard = ProfileEstimator().Estimate(finish, options);
+    EstimatorOptions rest = options;
+    rest.max_evaluations = budget - used() - 1;
+    const EstimateResult hard = ProfileEstimator().Estimate(finish, rest);
     result.params = hard.params;
     summary.evaluations += hard.summary.evaluations;
     summary.message += "; then exact sweeps on the hard likelihood: " + hard.summary.message;

@@ -5,10 +5,17 @@ namespace glimpse {
 EstimateResult ChainedEstimator::DoEstimate(const EstimationProblem& problem,
                                             const EstimatorOptions& options) const {
   const EstimateResult a = first_->Estimate(problem, options);
+  if (a.summary.evaluations >= options.max_evaluations) {  // no budget left for stage 2
+    EstimateResult out = a;
+    out.summary.message = first_->name() + ": " + a.summary.message + "; " + second_->name() +
+                          " not run: the budget was spent";
+    out.summary.termination = TerminationType::kMaxEvaluations;
+    return out;
+  }
   EstimationProblem next = problem;
   next.start = a.params;
   EstimatorOptions rest = options;
-  rest.max_evaluations = std::max(1, options.max_evaluations - a.summary.evaluations);
+  rest.max_evaluations = options.max_evaluations - a.summary.evaluations;
   EstimateResult b = second_->Estimate(next, rest);
   // The second stage starts from the first's estimate; keep the first's if the second
   // somehow ends lower (it cannot for the exact stages, but a noisy one could).

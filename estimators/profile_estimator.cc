@@ -52,6 +52,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   for (int sweep = 0; sweep < options_.max_sweeps; ++sweep) {
     double moved = 0.0;
     for (int i : problem.estimated) {
+      if (summary.evaluations >= options.max_evaluations) break;
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
       const double before = x[i];
       if (HasThreshold(engine, i, x)) {

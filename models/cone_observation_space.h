@@ -44,8 +44,11 @@ bool ConeContainsDisc(const SensedObstacle& o, const T& r_obs, const T& cos_thet
 // Smoothed membership: the product of a sigmoid in range and one in angle,
 //   s((r_obs - (d - R)) / tau_r) * s((theta_obs - (beta - asin(R / d))) / tau_theta),
 // s the logistic function: the disc's entry range along its bearing and its tangent
-// half-angle, softened. It equals the exact test away from the cone's corners and
-// tends to it as the temperatures go to 0. Templated so Ceres Jets carry derivatives.
+// half-angle, softened. As the temperatures go to 0 it tends to the exact test except
+// near the sector's far corners (a disc in range along its bearing and within the
+// tangent half-angle, which the arc's tip passes by: a region about R wide). It only
+// guides the Ceres refinement, which finishes on the exact likelihood. Templated so
+// Ceres Jets carry derivatives.
 template <typename T>
 T SmoothConeMembership(const SensedObstacle& o, const T& r_obs, const T& theta_obs,
                        double tau_r, double tau_theta) {

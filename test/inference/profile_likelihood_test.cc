@@ -124,20 +124,13 @@ void ExpectStepsAtTheBreakpoints(const TrajectoryLikelihood& engine,
   EXPECT_GT(checked, curve.values.size() / 2);
 }
 
-// The theta_obs thresholds are off by up to ~2e-6 rad (models/cone_observation_space.cc
-// computes them from the float-rounded distance; see test/models/cone_threshold_test.cc).
-constexpr double kAngleBreakpointSlack = 1e-5;
-
 TEST(ExactProfileTest, RangeStepsSitAtTheBreakpoints) {
   ExpectStepsAtTheBreakpoints(MakeEngine(), kTruth, 0, 25.0, 65.0, 1e-9);
 }
 
+// With the theta_obs thresholds taken from the float-rounded distance, the steps were
+// up to ~2e-6 rad off the breakpoints (see test/models/cone_threshold_test.cc).
 TEST(ExactProfileTest, AngleStepsSitAtTheBreakpoints) {
-  ExpectStepsAtTheBreakpoints(MakeEngine(), kTruth, 1, 0.3, 0.9, kAngleBreakpointSlack);
-}
-
-// Enable once MembershipThreshold(index 1) uses the centre's exact distance.
-TEST(ExactProfileTest, AngleStepsSitAtTheBreakpointsToRounding) {
   ExpectStepsAtTheBreakpoints(MakeEngine(), kTruth, 1, 0.3, 0.9, 1e-9);
 }
 

@@ -21,12 +21,6 @@ constexpr int kTrials = 20000;
 // The threshold is probed this far on either side: tau (1 +- kProbeRelative) +- kProbeAbsolute.
 constexpr double kProbeRelative = 1e-9;
 constexpr double kProbeAbsolute = 1e-9;
-// The theta_obs threshold is computed from the float-rounded SensedObstacle::distance
-// while the exact test's edge and tip branches use the centre (x, y) itself, so the
-// two disagree by up to ~2e-6 rad (measured: 2.3e-6 over these cases). Until that is
-// fixed (see DISABLED_AngleThresholdAgreesWithTheExactTestToRounding) the angle is
-// probed this far out.
-constexpr double kAngleProbeAbsolute = 1e-5;
 // Relative rounding of a float (SensedObstacle stores floats).
 constexpr double kFloatRelative = 1e-6;
 // "Away from the boundary": both product thresholds of the smooth form (entry range
@@ -149,15 +143,10 @@ TEST(ConeThresholdTest, RangeThresholdAgreesWithTheExactTest) {
   ExpectThresholdAgreesWithExactTest(0, kProbeAbsolute);
 }
 
+// The angle threshold must come from the centre (x, y) itself, as the exact test's
+// edge and tip branches do: taken from the float-rounded SensedObstacle::distance it
+// was off by up to ~2e-6 rad and failed here on about 60% of the finite cases.
 TEST(ConeThresholdTest, AngleThresholdAgreesWithTheExactTest) {
-  ExpectThresholdAgreesWithExactTest(1, kAngleProbeAbsolute);
-}
-
-// Fails today on about 60% of the finite cases: MembershipThreshold(index 1) takes
-// asin(R / d), sqrt(d^2 - R^2) and the law of cosines from the float-rounded
-// o.distance, where ConeContainsDisc's edge and tip tests use (o.x, o.y); using
-// sqrt(x^2 + y^2) there makes every case pass. Enable once fixed.
-TEST(ConeThresholdTest, AngleThresholdAgreesWithTheExactTestToRounding) {
   ExpectThresholdAgreesWithExactTest(1, kProbeAbsolute);
 }
 
@@ -191,10 +180,10 @@ TEST(ConeThresholdTest, ThresholdIsMonotoneInTheOtherParameter) {
       const double theta = kPi * k / 50, r = 150.0 * k / 50;
       const double t0 = *cone.MembershipThreshold(c.obstacle, 0, std::vector<double>{c.r, theta});
       const double t1 = *cone.MembershipThreshold(c.obstacle, 1, std::vector<double>{r, c.theta});
-      // To the float rounding of the stored distance, which the wedge branch uses and
-      // the edge branch does not.
+      // r_obs: to the float rounding of the stored distance, which the wedge branch
+      // uses and the edge branch does not.
       EXPECT_LE(t0, last0 + kFloatRelative * std::abs(last0)) << "theta " << theta;
-      EXPECT_LE(t1, last1 + kAngleProbeAbsolute) << "r " << r;
+      EXPECT_LE(t1, last1 + kProbeAbsolute) << "r " << r;
       last0 = t0, last1 = t1;
     }
   }

@@ -1,0 +1,337 @@
+// Tests for estimators/ceres_refinement.h (joint recovery from the box centre, option
+// validation), estimators/chained_estimator.h through MakeEstimator (names, the
+// evaluations of the two stages adding up, the first stage's estimate as the
+// second's start) and the factory's and Estimate's errors.
+#include "estimators/ceres_refinement.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "estimators/bayesian_optimization.h"
+#include "estimators/chained_estimator.h"
+#include "estimators/cross_entropy_method.h"
+#include "estimators/observation_fit.h"
+#include "estimators/profile_estimator.h"
+#include "inference/simulator.h"
+#include "models/agent_model.h"
+#include "models/scenario.h"
+
+namespace glimpse {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Recovery on an 8-trajectory dataset: relative for the cone, absolute for p_obs.
+constexpr double kConeRelativeTolerance = 0.005;
+constexpr double kDetectionTolerance = 0.05;
+// Two evaluations of one log-likelihood that may sum in a different order.
+constexpr double kSameValueRelativeTolerance = 1e-9;
+// Evaluation budget of the chains: enough for every stage to do real work, small
+// enough to keep the tests fast.
+constexpr int kChainBudget = 400;
+
+const std::vector<double> kTruth = {40.0, 0.45, 0.7};
+const std::vector<double> kLower = {20.0, 0.25, 0.3};
+const std::vector<double> kUpper = {70.0, 1.0, 1.0};
+
+std::shared_ptr<const Dataset> Data(int trajectories, int max_steps, uint64_t seed) {
+  Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
+  scenario.trajectories = trajectories;
+  scenario.max_steps = max_steps;
+  SimulationOptions options;
+  options.seed = seed;
+  options.threads = 1;
+  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+}
+
+std::shared_ptr<const Dataset> SmallData() {
+  static const auto data = Data(8, 1500, 1);
+  return data;
+}
+
+// For the chains: smaller still.
+std::shared_ptr<const Dataset> TinyData() {
+  static const auto data = Data(3, 600, 5);
+  return data;
+}
+
+// One thread: the datasets are small, and a second thread only waits on a busy machine.
+TrajectoryLikelihood MakeEngine(std::shared_ptr<const Dataset> data) {
+  LikelihoodOptions options;
+  options.threads = 1;
+  return TrajectoryLikelihood(std::move(data), PaperAgentModel(), kLower, kUpper, options);
+}
+
+std::vector<double> BoxCentre() {
+  std::vector<double> c(3);
+  for (int k = 0; k < 3; ++k) c[k] = 0.5 * (kLower[k] + kUpper[k]);
+  return c;
+}
+
+EstimationProblem JointProblem(const TrajectoryLikelihood& engine) {
+  EstimationProblem p;
+  p.objective = LikelihoodObjective(engine);
+  p.names = {"r_obs", "theta_obs", "p_obs"};
+  p.estimated = {0, 1, 2};
+  p.lower = kLower;
+  p.upper = kUpper;
+  p.start = BoxCentre();
+  p.likelihood = &engine;
+  return p;
+}
+
+TEST(CeresRefinementTest, RecoversTheParametersFromTheBoxCentre) {
+  const auto engine = MakeEngine(SmallData());
+  const EstimateResult r = CeresRefinement().Estimate(JointProblem(engine), {});
+  const std::string report = r.summary.FullReport();
+  ASSERT_EQ(r.params.size(), 3u);
+  EXPECT_NEAR(r.params[0], kTruth[0], kConeRelativeTolerance * kTruth[0]) << report;
+  EXPECT_NEAR(r.params[1], kTruth[1], kConeRelativeTolerance * kTruth[1]) << report;
+  EXPECT_NEAR(r.params[2], kTruth[2], kDetectionTolerance) << report;
+  EXPECT_EQ(r.summary.estimator, "ceres");
+  // The reported value is the hard likelihood at the estimate.
+  const double at_estimate = engine.Evaluate(r.params).log_likelihood;
+  EXPECT_NEAR(r.log_likelihood, at_estimate, kSameValueRelativeTolerance * std::abs(at_estimate));
+  EXPECT_EQ(r.summary.final_value, r.log_likelihood);
+  EXPECT_GT(r.log_likelihood, r.summary.initial_value);
+  // One annealing stage per temperature: 0.02, 0.005, 0.00125, then 0.0005.
+  EXPECT_EQ(r.summary.iterations, 4) << report;
+  EXPECT_EQ(r.summary.trace.size(), 4u);
+  EXPECT_THAT(r.summary.message, HasSubstr("exact sweeps on the hard likelihood"));
+}
+
+TEST(CeresRefinementTest, WithoutTheHardFinishStaysNearTheTruth) {
+  const auto engine = MakeEngine(SmallData());
+  CeresRefinement::Options o;
+  o.finish_on_hard = false;
+  const EstimateResult r = CeresRefinement(o).Estimate(JointProblem(engine), {});
+  // The smooth optimum at the final temperature is within a few temperatures of it.
+  EXPECT_NEAR(r.params[0], kTruth[0], 2.0 * kConeRelativeTolerance * kTruth[0]);
+  EXPECT_NEAR(r.params[1], kTruth[1], 2.0 * kConeRelativeTolerance * kTruth[1]);
+  EXPECT_NEAR(r.params[2], kTruth[2], kDetectionTolerance);
+  EXPECT_THAT(r.summary.message, ::testing::Not(HasSubstr("exact sweeps")));
+}
+
+TEST(CeresRefinementTest, IsDeterministic) {
+  const auto engine = MakeEngine(TinyData());
+  const EstimateResult a = CeresRefinement().Estimate(JointProblem(engine), {});
+  const EstimateResult b = CeresRefinement().Estimate(JointProblem(engine), {});
+  EXPECT_EQ(a.params, b.params);
+  EXPECT_EQ(a.log_likelihood, b.log_likelihood);
+  EXPECT_EQ(a.summary.evaluations, b.summary.evaluations);
+}
+
+// EstimatorOptions::max_evaluations is "objective evaluations at most", smooth and
+// hard alike (unchecked, this dataset takes about 110).
+TEST(CeresRefinementTest, RespectsTheEvaluationBudget) {
+  const auto engine = MakeEngine(TinyData());
+  EstimatorOptions options;
+  options.max_evaluations = 20;
+  const EstimateResult r = CeresRefinement().Estimate(JointProblem(engine), options);
+  EXPECT_LE(r.summary.evaluations, 20) << r.summary.FullReport();
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
+}
+
+std::string WhyInvalid(const CeresRefinement::Options& o) {
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  return why;
+}
+
+TEST(CeresRefinementTest, OptionsValidationNamesTheOption) {
+  CeresRefinement::Options o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.initial_temperature = 0.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("initial_temperature"));
+  o = {};
+  o.final_temperature = 0.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("final_temperature"));
+  o = {};
+  o.final_temperature = 2.0 * o.initial_temperature;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("final_temperature"));
+  o = {};
+  o.anneal_factor = 1.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("anneal_factor"));
+  o = {};
+  o.max_iterations_per_stage = 0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("max_iterations_per_stage"));
+  // Estimate refuses them with the same message.
+  const auto engine = MakeEngine(TinyData());
+  try {
+    CeresRefinement(o).Estimate(JointProblem(engine), {});
+    FAIL() << "bad options were accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("ceres: max_iterations_per_stage"));
+  }
+}
+
+TEST(CeresRefinementTest, RefusesAnEngineWithLiveSteps) {
+  LikelihoodOptions options;
+  options.threads = 1;
+  options.max_exact_candidates = 2;
+  const TrajectoryLikelihood engine(TinyData(), PaperAgentModel(), kLower, kUpper, options);
+  ASSERT_GT(engine.cache().live_steps, 0u);
+  try {
+    CeresRefinement().Estimate(JointProblem(engine), {});
+    FAIL() << "an engine with live steps was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("max_exact_candidates"));
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Chains through the factory.
+
+EstimatorOptions Budget(int evaluations = kChainBudget, uint64_t seed = 3) {
+  EstimatorOptions o;
+  o.seed = seed;
+  o.max_evaluations = evaluations;
+  return o;
+}
+
+// The first stage exactly as the factory builds it for a chain.
+std::unique_ptr<Estimator> FirstStage(const std::string& name) {
+  if (name == "cem") {
+    CrossEntropyMethod::Options o;
+    o.tolerance = 1e-3;  // a chain's global stage stops coarser
+    return std::make_unique<CrossEntropyMethod>(o);
+  }
+  return MakeEstimator(name);
+}
+
+void ExpectChainAddsUp(const std::string& first, const std::string& second) {
+  const std::string name = first + "+" + second;
+  const auto chain = MakeEstimator(name);
+  ASSERT_NE(dynamic_cast<const ChainedEstimator*>(chain.get()), nullptr) << name;
+  EXPECT_EQ(chain->name(), name);
+  EXPECT_TRUE(chain->needs_likelihood());
+  const auto engine = MakeEngine(TinyData());
+  const EstimationProblem problem = JointProblem(engine);
+  const EstimatorOptions options = Budget();
+  const EstimateResult r = chain->Estimate(problem, options);
+  const std::string report = name + ": " + r.summary.FullReport();
+  EXPECT_EQ(r.summary.estimator, name);
+
+  // The stages run alone: the first from the problem, the second from its estimate
+  // with what is left of the budget. Every stage is deterministic.
+  const EstimateResult a = FirstStage(first)->Estimate(problem, options);
+  EstimationProblem next = problem;
+  next.start = a.params;
+  const EstimateResult b =
+      MakeEstimator(second)->Estimate(next, Budget(std::max(1, kChainBudget - a.summary.evaluations)));
+  EXPECT_GE(r.summary.evaluations, a.summary.evaluations) << report;
+  EXPECT_EQ(r.summary.evaluations, a.summary.evaluations + b.summary.evaluations) << report;
+  EXPECT_EQ(r.summary.iterations, a.summary.iterations + b.summary.iterations) << report;
+  EXPECT_EQ(r.summary.non_finite_evaluations,
+            a.summary.non_finite_evaluations + b.summary.non_finite_evaluations);
+  EXPECT_EQ(r.summary.trace.size(), a.summary.trace.size() + b.summary.trace.size());
+  EXPECT_EQ(r.summary.initial_value, a.summary.initial_value);
+  EXPECT_EQ(r.summary.termination, b.summary.termination);
+  EXPECT_THAT(r.summary.message, HasSubstr(first + ": "));
+  EXPECT_THAT(r.summary.message, HasSubstr("; then " + second + ": "));
+  // The better of the two stages' estimates; the exact second stages never lose.
+  EXPECT_EQ(r.log_likelihood, std::max(a.log_likelihood, b.log_likelihood)) << report;
+  EXPECT_EQ(r.params, b.log_likelihood >= a.log_likelihood ? b.params : a.params);
+  EXPECT_GE(r.log_likelihood, a.log_likelihood) << report;
+  EXPECT_EQ(r.summary.final_value, r.log_likelihood);
+  // The trace's evaluation counts continue from the first stage's.
+  if (!b.summary.trace.empty()) {
+    EXPECT_EQ(r.summary.trace.back().evaluations,
+              a.summary.evaluations + b.summary.trace.back().evaluations);
+  }
+}
+
+TEST(ChainedEstimatorTest, CemThenCeresAddsUp) { ExpectChainAddsUp("cem", "ceres"); }
+
+TEST(ChainedEstimatorTest, CemThenProfileAddsUp) { ExpectChainAddsUp("cem", "profile"); }
+
+TEST(ChainedEstimatorTest, BoThenCeresAddsUp) {
+  // Bayesian optimisation costs far more per evaluation: a smaller budget.
+  const auto chain = MakeEstimator("bo+ceres");
+  ASSERT_NE(dynamic_cast<const ChainedEstimator*>(chain.get()), nullptr);
+  EXPECT_EQ(chain->name(), "bo+ceres");
+  EXPECT_TRUE(chain->uses_gradient());
+  EXPECT_FALSE(chain->tolerates_noise());
+  const auto engine = MakeEngine(TinyData());
+  const EstimationProblem problem = JointProblem(engine);
+  constexpr int kBoBudget = 40;
+  const EstimateResult r = chain->Estimate(problem, Budget(kBoBudget));
+  const EstimateResult a = MakeEstimator("bo")->Estimate(problem, Budget(kBoBudget));
+  EXPECT_LE(a.summary.evaluations, kBoBudget);
+  EXPECT_GE(r.summary.evaluations, a.summary.evaluations);
+  if (a.summary.evaluations >= kBoBudget) {  // nothing left: the chain stops after bo
+    EXPECT_EQ(r.summary.evaluations, a.summary.evaluations);
+    EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
+    EXPECT_EQ(r.params, a.params);
+    return;
+  }
+  EstimationProblem next = problem;
+  next.start = a.params;
+  const EstimateResult b =
+      MakeEstimator("ceres")->Estimate(next, Budget(kBoBudget - a.summary.evaluations));
+  EXPECT_EQ(r.summary.evaluations, a.summary.evaluations + b.summary.evaluations);
+  EXPECT_EQ(r.log_likelihood, std::max(a.log_likelihood, b.log_likelihood));
+  EXPECT_GE(r.log_likelihood, a.log_likelihood);
+}
+
+TEST(EstimatorFactoryTest, MakesEverySingleAndChainedName) {
+  for (const std::string& name : KnownEstimators()) {
+    const auto e = MakeEstimator(name);
+    EXPECT_EQ(e->name(), name);
+    EXPECT_EQ(dynamic_cast<const ChainedEstimator*>(e.get()), nullptr) << name;
+  }
+  EXPECT_TRUE(MakeEstimator("profile")->needs_likelihood());
+  EXPECT_TRUE(MakeEstimator("ceres")->needs_likelihood());
+  EXPECT_FALSE(MakeEstimator("cem")->needs_likelihood());
+  EXPECT_FALSE(MakeEstimator("bo")->needs_likelihood());
+  EXPECT_EQ(MakeEstimator("cem+bo")->name(), "cem+bo");
+  EXPECT_FALSE(MakeEstimator("cem+bo")->needs_likelihood());
+}
+
+std::string FactoryError(const std::string& name) {
+  try {
+    MakeEstimator(name);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(EstimatorFactoryTest, UnknownNamesListTheKnownEstimators) {
+  for (const std::string name : {"cem+bogus", "bogus+cem", "a+b+c", "cem+profile+ceres", "cem+",
+                                  "+cem", "", "CEM"}) {
+    const std::string error = FactoryError(name);
+    EXPECT_THAT(error, HasSubstr("unknown estimator '" + name + "'")) << name;
+    for (const std::string& known : KnownEstimators()) EXPECT_THAT(error, HasSubstr(known)) << name;
+    EXPECT_THAT(error, HasSubstr("two joined by '+'")) << name;
+  }
+}
+
+TEST(EstimatorFactoryTest, EstimatorsThatNeedTheEngineSaySo) {
+  const auto engine = MakeEngine(TinyData());
+  EstimationProblem problem = JointProblem(engine);
+  problem.likelihood = nullptr;
+  for (const std::string name : {"profile", "ceres", "cem+profile", "cem+ceres", "bo+ceres"}) {
+    try {
+      MakeEstimator(name)->Estimate(problem, Budget());
+      FAIL() << name << " ran without its engine";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(std::string(e.what()), HasSubstr(name + ": needs the likelihood engine")) << name;
+      EXPECT_THAT(std::string(e.what()), HasSubstr("EstimationProblem::likelihood")) << name;
+    }
+  }
+  // Those that do not need it run without it.
+  const EstimateResult r = MakeEstimator("cem")->Estimate(problem, Budget(200));
+  EXPECT_GT(r.summary.evaluations, 0);
+}
+
+}  // namespace
+}  // namespace glimpse
