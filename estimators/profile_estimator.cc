@@ -1,5 +1,6 @@
 #include "estimators/profile_estimator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -49,8 +50,35 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   double best = summary.initial_value;
   summary.termination = TerminationType::kMaxIterations;
   summary.message = "reached max_sweeps = " + std::to_string(options_.max_sweeps);
+  // Diagonal probes for when the sweeps stop moving: coordinate steps cannot follow
+  // the ridge that couples r_obs and theta_obs at the cone's corner, joint ones can.
+  auto probe = [&]() {
+    const size_t dim = problem.estimated.size();
+    if (dim < 2 || dim > 3) return false;
+    for (double scale : {1e-3, 1e-4, 1e-5, 1e-6}) {
+      for (unsigned signs = 0; signs < (1u << dim); ++signs) {
+        std::vector<double> p = x;
+        for (size_t k = 0; k < dim; ++k) {
+          const int i = problem.estimated[k];
+          const double step = scale * (problem.upper[i] - problem.lower[i]);
+          p[i] = std::clamp(x[i] + ((signs >> k) & 1u ? step : -step), problem.lower[i],
+                            problem.upper[i]);
+        }
+        if (summary.evaluations >= options.max_evaluations) return false;
+        const double v = value_at(p);
+        if (v > best) {
+          x = p;
+          best = v;
+          return true;
+        }
+      }
+    }
+    return false;
+  };
+  std::vector<double> sweep_start = x;
   for (int sweep = 0; sweep < options_.max_sweeps; ++sweep) {
     double moved = 0.0;
+    sweep_start = x;
     for (int i : problem.estimated) {
       if (summary.evaluations >= options.max_evaluations) break;
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
@@ -70,14 +98,24 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
       moved = std::max(moved, std::abs(x[i] - before) / width);
     }
     best = value_at(x);
+    // Hooke-Jeeves pattern move: repeat the sweep's displacement if it pays.
+    if (moved > options_.tolerance && summary.evaluations < options.max_evaluations) {
+      std::vector<double> p = x;
+      for (int i : problem.estimated)
+        p[i] = std::clamp(2.0 * x[i] - sweep_start[i], problem.lower[i], problem.upper[i]);
+      const double v = value_at(p);
+      if (v > best) x = p, best = v;
+    }
     ++summary.iterations;
     std::vector<double> point;
     for (int i : problem.estimated) point.push_back(x[i]);
     summary.trace.push_back({summary.evaluations, best, point});
     if (options.progress) options.progress(summary.iterations, summary.evaluations, best);
-    if (moved <= options_.tolerance) {
+    if (moved <= options_.tolerance && !probe()) {
       summary.termination = TerminationType::kConverged;
-      summary.message = "a full sweep moved no parameter by more than tolerance x width";
+      summary.message =
+          "a full sweep moved no parameter by more than tolerance x width, and no "
+          "diagonal probe improved";
       break;
     }
     if (summary.evaluations >= options.max_evaluations) {

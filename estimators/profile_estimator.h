@@ -4,7 +4,10 @@
 // threshold (r_obs, theta_obs of the cone) is set to the midpoint of the best piece of
 // its exact profile (inference/profile_likelihood.h) with the others held; any other
 // parameter (p_obs, on which the likelihood is smooth) is maximised by golden-section
-// search. Sweeps repeat until no parameter moves by more than tolerance x width. It
+// search. After each sweep a Hooke-Jeeves pattern move repeats the sweep's
+// displacement if that pays; when a sweep moves nothing, diagonal probes (every sign
+// combination at 1e-3 .. 1e-6 of the widths) look for the ridge that couples r_obs and
+// theta_obs, and sweeping resumes from any improvement. Otherwise it stops. It
 // finds the exact maximiser along each axis, so it is the natural last stage of a
 // chain (cem+profile): a global method brings it near, the sweep makes it exact.
 #pragma once
