@@ -15,7 +15,7 @@ namespace {
 std::unique_ptr<Estimator> MakeSingle(const std::string& name, bool global = false) {
   if (name == "cem") {
     CrossEntropyMethod::Options o;
-    if (global) o.tolerance = 1e-3;
+    if (global) o.tolerance = 1e-2;
     return std::make_unique<CrossEntropyMethod>(o);
   }
   if (name == "profile") return std::make_unique<ProfileEstimator>();
