@@ -47,7 +47,13 @@ class FocusingObjective {
       lo[i] = std::max(lo[i], full_.lower()[i]);
       hi[i] = std::min(hi[i], full_.upper()[i]);
     }
-    focused_ = std::make_unique<TrajectoryLikelihood>(full_.Restricted(lo, hi));
+    // Restrict the focused engine further when the new box lies inside it (its cache
+    // is already small), else start again from the full one.
+    bool nested = focused_ != nullptr;
+    for (size_t i = 0; nested && i < lo.size(); ++i)
+      nested = lo[i] >= focused_->lower()[i] && hi[i] <= focused_->upper()[i];
+    focused_ = std::make_unique<TrajectoryLikelihood>(
+        nested ? focused_->Restricted(lo, hi) : full_.Restricted(lo, hi));
     ++rebuilds_;
   }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "inference/parallel.h"
+#include "inference/step_term.h"
 
 namespace glimpse::internal {
 namespace {
@@ -184,6 +185,10 @@ StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
         out.candidate_ids.push_back(cache.candidate_ids[cand + b]);
       }
       const int n_kept = std::popcount(kept);
+      bool constant = n_kept > 0 && step.tabled();
+      for (size_t b = 0; constant && b < nc; ++b)
+        constant = !((kept >> b) & 1u) ||
+                   model.observation->ConstantProbability(cache.candidates[cand + b], lower, upper);
       const size_t old_table = table, old_rel = rel;
       if (step.tabled()) table += size_t{1} << nc;
       rel += step.num_relevant;
@@ -222,6 +227,22 @@ StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
         out.live_steps += 1;
       }
       step.num_candidates = static_cast<uint16_t>(n_kept);
+      if (constant) {
+        // Every kept candidate is detected with the same p_obs all over the box: the
+        // step's exact term is one number. Compute it, fold it in, drop the step.
+        const size_t c0 = out.candidates.size() - n_kept, t0 = out.log_policy.size() - (size_t{1} << n_kept),
+                     r0 = out.relevant.size() - step.num_relevant;
+        const std::vector<double> q(n_kept, upper.back());
+        const StepView view{i, &step, {out.candidate_ids.data() + c0, size_t(n_kept)},
+                            out.log_policy.data() + t0, {out.relevant.data() + r0, step.num_relevant}};
+        const uint64_t all = (uint64_t{1} << n_kept) - 1;
+        out.constant[i] += ExactStepTerm(view, q, all, [](uint64_t) { return 0.0; });
+        out.candidates.resize(c0);
+        out.candidate_ids.resize(c0);
+        out.log_policy.resize(t0);
+        out.relevant.resize(r0);
+        continue;
+      }
       out.max_candidates = std::max(out.max_candidates, n_kept);
       out.steps.push_back(step);
     }

@@ -71,7 +71,9 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
 
 // The cache for a box inside the one `cache` was built for: candidates that cannot be
 // detected anywhere in [lower, upper] are dropped and their tables sliced to the
-// subsets without them; steps left without candidates join the trajectory's constant.
+// subsets without them; steps left without candidates, and steps whose candidates are
+// all detected with one fixed p_obs everywhere in the box
+// (ObservationModel::ConstantProbability), join the trajectory's constant.
 // Inside the smaller box an evaluation agrees with `cache` to rounding (the constant
 // is summed in another order), and is as deterministic.
 StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,

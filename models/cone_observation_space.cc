@@ -81,6 +81,12 @@ bool ConeObservationSpace::MayIntersect(const SensedObstacle& obstacle,
   return ConeContainsDisc(obstacle, upper[0], last_cos, last_sin);
 }
 
+bool ConeObservationSpace::AlwaysInside(const SensedObstacle& obstacle,
+                                        std::span<const double> lower,
+                                        std::span<const double> /*upper*/) const {
+  return ConeContainsDisc(obstacle, lower[0], std::cos(lower[1]), std::sin(lower[1]));
+}
+
 std::optional<double> ConeObservationSpace::MembershipThreshold(
     const SensedObstacle& o, int index, std::span<const double> params) const {
   constexpr double kInf = std::numeric_limits<double>::infinity();

@@ -67,6 +67,10 @@ class ConeObservationSpace final : public ObservationSpace {
   bool MayIntersect(const SensedObstacle& obstacle, std::span<const double> lower,
                     std::span<const double> upper) const override;
   std::unique_ptr<Membership> Bind(std::span<const double> params) const override;
+  // Membership only grows with both parameters: inside at the box's lower corner is
+  // inside everywhere in it.
+  bool AlwaysInside(const SensedObstacle& obstacle, std::span<const double> lower,
+                    std::span<const double> upper) const override;
   // Index 0 (r_obs, theta_obs fixed): the range at which the disc first touches the
   // cone; index 1 (theta_obs, r_obs fixed): the half-angle. Both follow from the exact
   // test above and agree with it at the threshold itself (members from it on).

@@ -48,6 +48,14 @@ class ObservationModel {
   bool MayDetect(const SensedObstacle& o, std::span<const double> lower,
                  std::span<const double> upper) const;
 
+  // True if the detection probability of `o` is the same, p_obs, for every parameter
+  // vector in [lower, upper]: p_obs fixed and the obstacle surely inside.
+  bool ConstantProbability(const SensedObstacle& o, std::span<const double> lower,
+                           std::span<const double> upper) const {
+    const size_t n = parameters_.size() - 1;
+    return lower[n] == upper[n] && space_->AlwaysInside(o, lower.first(n), upper.first(n));
+  }
+
   // The space's MembershipThreshold for a space parameter; none for p_obs.
   std::optional<double> MembershipThreshold(const SensedObstacle& o, int index,
                                             std::span<const double> params) const {

@@ -79,6 +79,14 @@ class ObservationSpace {
     return std::nullopt;
   }
 
+  // Optional: true only if the weight is 1 for every parameter vector in [lower,
+  // upper]. Lets a restricted engine treat a step whose candidates are all surely
+  // inside as constant. The default (false) is always safe.
+  virtual bool AlwaysInside(const SensedObstacle& /*obstacle*/, std::span<const double> /*lower*/,
+                            std::span<const double> /*upper*/) const {
+    return false;
+  }
+
   // Optional: a smooth stand-in for the membership at temperature `temperature` (in
   // units of each parameter's scale; -> the hard membership as it goes to 0), with its
   // gradient with respect to the parameters. The Ceres refinement needs it; the
