@@ -172,6 +172,8 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
                               problem.upper, options.uncertainty_options);
     fit.estimate.intervals = u.intervals;
     fit.estimate.correlation = u.correlation;
+    fit.estimate.standard_errors = u.standard_errors;
+    fit.estimate.sandwich_standard_errors = u.sandwich_standard_errors;
     fit.estimate.interval_method = u.method;
   }
   return fit;

@@ -31,7 +31,6 @@ double Crossing(const std::function<double(double)>& f, double x0, double bound,
 bool UncertaintyOptions::IsValid(std::string* why) const {
   if (!(level > 0.0 && level < 1.0)) return *why = "level must be in (0, 1)", false;
   if (!(temperature > 0.0)) return *why = "temperature must be > 0", false;
-  if (bootstrap_replicates < 0) return *why = "bootstrap_replicates must be >= 0", false;
   return true;
 }
 
@@ -103,6 +102,8 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
 
   const size_t k = estimated.size();
   u.correlation.assign(k, std::vector<double>(k, kNaN));
+  u.standard_errors.assign(k, kNaN);
+  u.sandwich_standard_errors.assign(k, kNaN);
   try {
     const SmoothedLikelihood smooth(engine);
     Eigen::MatrixXd H(k, k);
@@ -121,6 +122,19 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
     for (size_t a = 0; a < k; ++a)
       for (size_t b = 0; b < k; ++b)
         u.correlation[a][b] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+    // Sandwich: H^-1 B H^-1, B the outer products of the per-trajectory scores.
+    const SmoothedValue at = smooth.Evaluate(estimate, options.temperature, true);
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(k, k);
+    for (const std::vector<double>& g : at.per_trajectory) {
+      Eigen::VectorXd sc(k);
+      for (size_t a = 0; a < k; ++a) sc(a) = g[estimated[a]];
+      B += sc * sc.transpose();
+    }
+    const Eigen::MatrixXd sandwich = cov * B * cov;
+    for (size_t a = 0; a < k; ++a) {
+      u.standard_errors[a] = std::sqrt(cov(a, a));
+      u.sandwich_standard_errors[a] = std::sqrt(sandwich(a, a));
+    }
     u.method += "; correlation from the smoothed Hessian at temperature " +
                 std::to_string(options.temperature);
   } catch (const std::invalid_argument&) {

@@ -13,8 +13,8 @@
 //
 // Correlation: from the Hessian of the smoothed log-likelihood at the estimate
 // (finite differences of its exact gradient at `temperature`), C = (-H)^-1 scaled to
-// unit diagonal; or, with bootstrap_replicates > 0, from the spread of profile
-// re-estimates over trajectories resampled with replacement (seeded).
+// unit diagonal. The same Hessian gives standard errors, and with the per-trajectory
+// scores the sandwich form.
 #pragma once
 
 #include <cstdint>
@@ -29,8 +29,6 @@ namespace glimpse {
 struct UncertaintyOptions {
   double level = 0.95;
   double temperature = 0.0005;  // of the smoothed likelihood for the Hessian
-  int bootstrap_replicates = 0;  // > 0: correlation (and intervals) by bootstrap
-  uint64_t seed = 1;
 
   bool IsValid(std::string* why) const;
 };
@@ -38,6 +36,10 @@ struct UncertaintyOptions {
 struct Uncertainty {
   std::vector<std::pair<double, double>> intervals;  // per estimated parameter
   std::vector<std::vector<double>> correlation;      // NaN where unavailable
+  // Standard errors of the smoothed likelihood's maximiser: from (-H)^-1, and the
+  // sandwich H^-1 (sum_tau s s^T) H^-1 with s the per-trajectory scores (robust to a
+  // misspecified noise model). NaN where unavailable.
+  std::vector<double> standard_errors, sandwich_standard_errors;
   std::string method;
 };
 

@@ -101,6 +101,14 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
       correlation[fit.estimated[a]][fit.estimated[b]] =
           std::isfinite(c) ? nlohmann::json(c) : nlohmann::json(nullptr);
     }
+  nlohmann::json se = nlohmann::json::object(), se_sandwich = nlohmann::json::object();
+  auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
+  for (size_t k = 0; k < fit.estimate.standard_errors.size(); ++k) {
+    se[fit.estimated[k]] = finite_or_null(fit.estimate.standard_errors[k]);
+    se_sandwich[fit.estimated[k]] = finite_or_null(fit.estimate.sandwich_standard_errors[k]);
+  }
   const EstimatorSummary& s = fit.estimate.summary;
   nlohmann::json trace = nlohmann::json::array();
   for (const TracePoint& p : s.trace) trace.push_back({p.evaluations, p.best_value});
@@ -109,6 +117,8 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
       {"fixed", fixed},
       {"interval", interval},
       {"correlation", correlation},
+      {"standard_error_hessian", se},
+      {"standard_error_sandwich", se_sandwich},
       {"interval_method", fit.estimate.interval_method},
       {"truth", fit.truth},
       {"log_likelihood", fit.estimate.log_likelihood},

@@ -69,7 +69,11 @@ TEST(UncertaintyTest, IntervalsCoverTheTruth) {
       EXPECT_GE(u.intervals[k].second, fit.params[k]);
       covered[k] += u.intervals[k].first <= truth[k] && truth[k] <= u.intervals[k].second;
     }
-    for (int a = 0; a < 3; ++a) EXPECT_NEAR(u.correlation[a][a], 1.0, 1e-12);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(u.correlation[a][a], 1.0, 1e-12);
+      EXPECT_GT(u.standard_errors[a], 0.0);
+      EXPECT_GT(u.sandwich_standard_errors[a], 0.0);
+    }
   }
   for (int k = 0; k < 3; ++k) {
     std::cout << "coverage of " << k << ": " << covered[k] << " / " << kDatasets << "\n";

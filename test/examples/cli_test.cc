@@ -205,6 +205,8 @@ TEST_F(CliTest, EstimateReportsIntervalsAndCorrelation) {
     EXPECT_LE(interval[0].get<double>(), j["estimate"][name].get<double>()) << name;
     EXPECT_GE(interval[1].get<double>(), j["estimate"][name].get<double>()) << name;
     EXPECT_DOUBLE_EQ(j["correlation"][name][name].get<double>(), 1.0) << name;
+    EXPECT_GT(j["standard_error_hessian"][name].get<double>(), 0.0) << name;
+    EXPECT_GT(j["standard_error_sandwich"][name].get<double>(), 0.0) << name;
   }
 }
 
