@@ -309,14 +309,18 @@ bool GaussianProcess::SetData(const Eigen::MatrixXd& x, const Eigen::VectorXd& y
     throw std::invalid_argument(
         "gaussian_process: " + std::to_string(hyperparameters.log_length_scales.size()) +
         " length scales for dimension " + std::to_string(dim()));
+  return Condition(hyperparameters);
+}
+
+bool GaussianProcess::Condition(const Hyperparameters& h) {
   Factorisation f;
-  if (!Factorise(hyperparameters, &f)) return false;
-  hyperparameters_ = hyperparameters;
+  if (!Factorise(h, &f)) return false;
+  hyperparameters_ = h;
   llt_ = std::move(f.llt);
   alpha_ = std::move(f.alpha);
   jitter_ = f.jitter;
   log_marginal_likelihood_ = f.log_marginal_likelihood;
-  inv_l2_ = (-2.0 * hyperparameters.log_length_scales.array()).exp();
+  inv_l2_ = (-2.0 * h.log_length_scales.array()).exp();
   fitted_ = true;
   return true;
 }
@@ -397,17 +401,8 @@ bool GaussianProcess::Fit(const Eigen::MatrixXd& x, const Eigen::VectorXd& y,
   }
   if (!std::isfinite(best)) return false;
   const Hyperparameters h = Hyperparameters::FromVector(best_theta);
-  // SetData re-standardises the same data; condition directly instead.
-  Factorisation f;
-  if (!Factorise(h, &f)) return false;
-  hyperparameters_ = h;
-  llt_ = std::move(f.llt);
-  alpha_ = std::move(f.alpha);
-  jitter_ = f.jitter;
-  log_marginal_likelihood_ = f.log_marginal_likelihood;
-  inv_l2_ = (-2.0 * h.log_length_scales.array()).exp();
-  fitted_ = true;
-  return true;
+  // The data are already set and standardised: condition on them directly.
+  return Condition(h);
 }
 
 double GaussianProcess::KernelAt(const double* point, int column) const {

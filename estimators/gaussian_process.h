@@ -124,6 +124,8 @@ class GaussianProcess {
   // Builds and factorises K, escalating the jitter; false when no jitter works.
   struct Factorisation;
   bool Factorise(const Hyperparameters& h, Factorisation* f) const;
+  // Factorises with h and, on success, makes it the fitted model.
+  bool Condition(const Hyperparameters& h);
   // The gradient of the log marginal likelihood from a successful Factorise(h, &f).
   void Gradient(const Hyperparameters& h, const Factorisation& f,
                 Eigen::VectorXd* gradient) const;
