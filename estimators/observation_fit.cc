@@ -54,7 +54,6 @@ class FocusingObjective {
       nested = lo[i] >= focused_->lower()[i] && hi[i] <= focused_->upper()[i];
     focused_ = std::make_unique<TrajectoryLikelihood>(
         nested ? focused_->Restricted(lo, hi) : full_.Restricted(lo, hi));
-    ++rebuilds_;
   }
 
  private:
@@ -67,7 +66,6 @@ class FocusingObjective {
 
   const TrajectoryLikelihood& full_;
   std::unique_ptr<TrajectoryLikelihood> focused_;
-  int rebuilds_ = 0;
 };
 
 }  // namespace
