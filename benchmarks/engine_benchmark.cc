@@ -5,8 +5,8 @@
 //   BM_CemFit500         a whole CEM fit of (r_obs, theta_obs), engine setup included
 //                        (target: < 10 s, at least 500 evaluations)
 //
-//   build/benchmarks/engine_benchmark --benchmark_repetitions=3 \
-//       --benchmark_report_aggregates_only=true
+//   build/benchmarks/engine_benchmark --benchmark_repetitions=3
+//       --benchmark_report_aggregates_only=true   (one command line)
 // Quote the medians. Counters: evaluations (CEM), steps (per dataset).
 #include <benchmark/benchmark.h>
 

@@ -332,7 +332,6 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
   gp_options.local_searches = o.hyperparameter_searches;
   GaussianProcess gp(gp_options);
   std::optional<Eigen::VectorXd> recommendation;
-  double recommendation_mean = -kInf;
   int still = 0;
   for (int it = 0;; ++it) {
     const int n = static_cast<int>(points.size());
@@ -373,7 +372,6 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
         still = moved < o.stall_tolerance ? still + 1 : 0;
       }
       recommendation = proposal->recommendation;
-      recommendation_mean = proposal->recommendation_mean;
       next = proposal->next;
       log_max_ei = proposal->log_max_ei;
       // The trace holds the best value observed (the GP's mean is in warped units).

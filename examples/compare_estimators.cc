@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   // Steps 2 and 3: every estimator behind the one interface.
   std::printf("%-12s %12s %12s %28s %6s %8s\n", "estimator", "r_obs err", "theta err",
               "r_obs 95% interval", "evals", "seconds");
-  for (const std::string& name :
+  for (const std::string name :
        {"cem", "bo", "profile", "ceres", "cem+profile", "cem+ceres", "bo+ceres"}) {
     FitOptions options;
     options.estimator = name;

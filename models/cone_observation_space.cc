@@ -27,7 +27,8 @@ __attribute__((target_clones("avx2", "default"))) void ConeWeights(
     const bool wedge = cx >= d * c;
     const bool edge = (t > 0.0) & (t <= r) & (std::abs(cy * c - cx * s) <= R);
     const bool tip = (t > r) & (ex * ex + ey * ey <= R * R);
-    const bool inside = apex | (wedge & (d - R <= r)) | (!wedge & (edge | tip));
+    const bool beyond_edge = !wedge;
+    const bool inside = apex | (wedge & (d - R <= r)) | (beyond_edge & (edge | tip));
     weights[i] = inside ? 1.0 : 0.0;
   }
 }

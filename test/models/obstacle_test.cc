@@ -76,7 +76,9 @@ TEST(ObstacleTest, ConstantVelocityBouncesLikeAStepByStepSimulation) {
       last_step = step_taken;
     }
     // 2000 time units at more than 1 unit per time unit cross the box several times.
-    if (velocity.cwiseAbs().maxCoeff() > 1.0) EXPECT_GE(reversals, 3) << "trial " << trial;
+    if (velocity.cwiseAbs().maxCoeff() > 1.0) {
+      EXPECT_GE(reversals, 3) << "trial " << trial;
+    }
   }
 }
 
