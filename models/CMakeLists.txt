@@ -11,8 +11,18 @@ add_library(glimpse_models
   scenario.cc
   unicycle.cc
   agent_model.cc
+  diffusion/unet_forward.cc
+  diffusion/action_normalizer.cc
+  diffusion/diffusion_model_file.cc
+  diffusion/diffusion_policy.cc
+  diffusion/noise_schedule.cc
+  diffusion/observation_encoder.cc
+  diffusion/unet_config.cc
 )
 target_include_directories(glimpse_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(glimpse_models PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 # Jets only (header-only use of Ceres in the smoothed cone).
 target_include_directories(glimpse_models PRIVATE ${CERES_INCLUDE_DIRS})
+
+# The diffusion policy's training network: the only part of models/ that links LibTorch.
+add_subdirectory(diffusion/torch)

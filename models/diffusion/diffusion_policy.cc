@@ -1,0 +1,46 @@
+#include "models/diffusion/diffusion_policy.h"
+
+#include <stdexcept>
+
+namespace glimpse {
+namespace {
+
+DiffusionModel Validated(DiffusionModel model) {
+  std::string why;
+  if (!model.IsValid(&why)) throw std::invalid_argument("diffusion model: " + why);
+  if (model.policy.diffusion_steps != UnetForward::kNumTrainSteps)
+    throw std::invalid_argument("diffusion model: diffusion_steps = " +
+                                std::to_string(model.policy.diffusion_steps) +
+                                "; the forward pass supports " +
+                                std::to_string(UnetForward::kNumTrainSteps));
+  return model;
+}
+
+}  // namespace
+
+DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sampler)
+    : model_(std::make_shared<const DiffusionModel>(Validated(std::move(model)))),
+      schedule_(model_->policy.diffusion_steps),
+      plan_(PlanFromName(schedule_, sampler.empty() ? model_->policy.sampler : sampler)),
+      net_(model_->unet, model_->weights),
+      cond_(model_->unet.cond_dim),
+      eps_(ActionsSize()) {}
+
+void DiffusionPolicy::Plan(std::span<const ObservationFrame> history,
+                           std::span<const float> normals, std::span<float> actions) {
+  const size_t n = static_cast<size_t>(ActionsSize());
+  if (actions.size() != n || normals.size() != static_cast<size_t>(NormalsPerDecision()))
+    throw std::invalid_argument("DiffusionPolicy::Plan: need " + std::to_string(n) +
+                                " actions and " + std::to_string(NormalsPerDecision()) +
+                                " normal draws");
+  EncodeHistory(history, model_->observation, cond_);
+  net_.SetCondition(cond_);
+  std::copy(normals.begin(), normals.begin() + n, actions.begin());
+  for (size_t j = 0; j < plan_.size(); ++j) {
+    net_.PredictNoise(plan_[j].t, actions, eps_);
+    schedule_.Apply(plan_[j], eps_, actions, normals.subspan((j + 1) * n, n));
+  }
+  model_->normalizer.Unnormalize(actions);
+}
+
+}  // namespace glimpse

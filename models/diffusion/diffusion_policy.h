@@ -1,0 +1,52 @@
+// The diffusion policy at run time: a trained model (diffusion_model_file.h) turned
+// into action chunks by the Eigen forward pass (unet_forward.h), without LibTorch.
+//
+// One decision: encode the last observation frames (observation_encoder.h), start from
+// x ~ N(0, I) over horizon x 3, run the sampler's plan (noise_schedule.h), unnormalise:
+// horizon displacements (dx, dy, dpsi), each over action_stride simulation steps, of
+// which the caller executes the first executed_actions. Randomness is an input: the
+// caller passes the standard normal draws (NormalsPerDecision() of them), so a roll-out
+// is a pure function of its seed.
+//
+//   DiffusionPolicy policy(ReadDiffusionModel("policy.gdp"), "hybrid");
+//   std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
+//   policy.Plan(history, normals, actions);
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "models/diffusion/diffusion_model_file.h"
+#include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/observation_encoder.h"
+#include "models/diffusion/unet_forward.h"
+
+namespace glimpse {
+
+class DiffusionPolicy {
+ public:
+  // `sampler` empty: the model's default. Throws std::invalid_argument on an invalid
+  // model or an unknown sampler.
+  explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "");
+
+  const DiffusionModel& model() const { return *model_; }
+  const std::vector<SamplerStep>& plan() const { return plan_; }
+  int NormalsPerDecision() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
+  int ActionsSize() const { return model_->unet.horizon * model_->unet.action_dim; }
+
+  // Writes ActionsSize() floats: the planned displacements, raw units. Not thread-safe
+  // (scratch buffers): copy the policy per thread; copies share the model.
+  void Plan(std::span<const ObservationFrame> history, std::span<const float> normals,
+            std::span<float> actions);
+
+ private:
+  std::shared_ptr<const DiffusionModel> model_;
+  NoiseSchedule schedule_;
+  std::vector<SamplerStep> plan_;
+  UnetForward net_;
+  std::vector<float> cond_, eps_;
+};
+
+}  // namespace glimpse

@@ -1,0 +1,50 @@
+// What the diffusion policy is conditioned on: the last few observation frames, each
+// the agent's own state, the goal, and the obstacles its observation model reported
+// as detected at that step, never the others.
+//
+// One frame, frame_dim() = 8 + 4 max_obstacles floats:
+//   p / position_scale (2), cos phi, sin phi, cos psi, sin psi,
+//   (goal - p) / position_scale (2),
+//   then for the max_obstacles nearest detected obstacles, nearest first:
+//   (c - p) / obstacle_scale (2), radius / obstacle_scale, 1 (present);
+//   empty slots are all zero (the mask is the 1).
+// The conditioning vector is the frames oldest first: observation_steps * frame_dim().
+// Before the first step of a trajectory the first frame is repeated.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "models/agent_state.h"
+#include "models/policy.h"
+
+namespace glimpse {
+
+struct ObservationFrame {
+  AgentState state;
+  Vec2 goal = Vec2::Zero();
+  std::vector<DetectedObstacle> detected;
+};
+
+struct ObservationEncoderConfig {
+  int observation_steps = 2;
+  int max_obstacles = 5;          // nearest detected obstacles encoded; farther dropped
+  double position_scale = 640.0;  // world units per feature unit (agent, goal)
+  double obstacle_scale = 100.0;  // world units per feature unit (obstacle offsets)
+
+  int frame_dim() const { return 8 + 4 * max_obstacles; }
+  int cond_dim() const { return observation_steps * frame_dim(); }
+  bool IsValid(std::string* why) const;
+  bool operator==(const ObservationEncoderConfig&) const = default;
+};
+
+// Writes config.frame_dim() floats to `out`.
+void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& config,
+                 std::span<float> out);
+
+// The conditioning vector from the most recent frames (history.back() is now); fewer
+// than observation_steps frames repeat the oldest. Throws on an empty history.
+void EncodeHistory(std::span<const ObservationFrame> history,
+                   const ObservationEncoderConfig& config, std::span<float> out);
+
+}  // namespace glimpse

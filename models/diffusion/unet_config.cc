@@ -1,0 +1,30 @@
+#include "models/diffusion/unet_config.h"
+
+namespace glimpse {
+
+bool UnetConfig::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& message) {
+    if (why) *why = message;
+    return false;
+  };
+  if (action_dim < 1) return fail("action_dim = " + std::to_string(action_dim) + "; must be >= 1");
+  if (cond_dim < 0) return fail("cond_dim = " + std::to_string(cond_dim) + "; must be >= 0");
+  if (down_dims.empty()) return fail("down_dims is empty");
+  if (groups < 1) return fail("groups = " + std::to_string(groups) + "; must be >= 1");
+  for (int d : down_dims) {
+    if (d < 1 || d % groups != 0)
+      return fail("down_dims entry " + std::to_string(d) + " is not a positive multiple of groups = " +
+                  std::to_string(groups));
+  }
+  if (kernel_size < 1 || kernel_size % 2 == 0)
+    return fail("kernel_size = " + std::to_string(kernel_size) + "; must be odd and positive");
+  if (step_embed_dim < 4 || step_embed_dim % 2 != 0)
+    return fail("step_embed_dim = " + std::to_string(step_embed_dim) + "; must be even and >= 4");
+  const int factor = 1 << (down_dims.size() - 1);
+  if (horizon < factor || horizon % factor != 0)
+    return fail("horizon = " + std::to_string(horizon) + "; must be a multiple of " +
+                std::to_string(factor) + " for " + std::to_string(down_dims.size()) + " levels");
+  return true;
+}
+
+}  // namespace glimpse

@@ -1,0 +1,472 @@
+#include "models/diffusion/unet_forward.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace glimpse {
+namespace internal {
+namespace {
+
+using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using ConstMatMap = Eigen::Map<const RowMatrixXf>;
+
+constexpr float kGroupNormEpsilon = 1e-5f;   // PyTorch's GroupNorm default
+constexpr float kSoftplusThreshold = 20.0f;  // PyTorch's softplus returns x above it
+
+// Eight floats; aligned(4) so that loads and stores need no alignment. GCC's
+// vector types alias their element type, so a float* may be read through them.
+typedef float V8 __attribute__((vector_size(32), aligned(4)));
+typedef int32_t I8 __attribute__((vector_size(32), aligned(4)));
+
+// Rows [0, rows <= R) of y against one panel of 16 outputs, of which `width` are real,
+// in R x 16 / kLanes accumulators: 8 both for AVX2 (kLanes 8, R 4) and SSE (4, 2).
+// Missing rows repeat the last one, so the loop is the same straight-line code.
+template <int kLanes, int R>
+[[gnu::always_inline]] inline void Tile(const float* w, const float* bias, int depth,
+                                        const float* x, int ldx, int rows, float* y,
+                                        int ldy, int width, bool accumulate) {
+  // Declared here, not passed as a template argument, which would drop the alignment.
+  typedef float V __attribute__((vector_size(4 * kLanes), aligned(4)));
+  constexpr int kVectors = 16 / kLanes;
+  const float* xr[R];
+  V acc[R][kVectors];
+  for (int r = 0; r < R; ++r) {
+    xr[r] = x + std::min(r, rows - 1) * ldx;
+    for (int v = 0; v < kVectors; ++v)
+      acc[r][v] = *reinterpret_cast<const V*>(bias + v * kLanes);
+  }
+  for (int kk = 0; kk < depth; ++kk) {
+    const V* wk = reinterpret_cast<const V*>(w + kk * 16);
+    for (int r = 0; r < R; ++r)
+      for (int v = 0; v < kVectors; ++v) acc[r][v] += xr[r][kk] * wk[v];
+  }
+  for (int r = 0; r < rows; ++r) {
+    float out[16], *row = y + r * ldy;
+    for (int v = 0; v < kVectors; ++v)
+      *reinterpret_cast<V*>(out + v * kLanes) = acc[r][v];
+    for (int o = 0; o < width; ++o) row[o] = (accumulate ? row[o] : 0.0f) + out[o];
+  }
+}
+
+template <int kLanes, int R>
+[[gnu::always_inline]] inline void Gemm(const PackedGemm& g, const float* x, int ldx,
+                                        int rows, float* y, int ldy, bool accumulate) {
+  for (int p = 0; p * 16 < g.out; ++p)
+    for (int l = 0; l < rows; l += R)
+      Tile<kLanes, R>(g.panels.data() + size_t(p) * g.depth * 16, g.bias.data() + p * 16,
+                      g.depth, x + l * ldx, ldx, std::min(R, rows - l),
+                      y + l * ldy + p * 16, ldy, std::min(16, g.out - p * 16),
+                      accumulate);
+}
+
+// Mish of x[0, 8) in place. e^x as Cephes' expf: 2^n e^r with |r| <= ln2 / 2, n rounded
+// by the 1.5 * 2^23 trick; x is clamped to [-87, 20], so 2^n stays a normal float.
+[[gnu::always_inline]] inline void Mish8(float* x) {
+  V8& out = *reinterpret_cast<V8*>(x);
+  const V8 v = out;
+  const V8 zero = {}, big = zero + kSoftplusThreshold, small = zero - 87.0f;
+  const V8 c = v > big ? big : (v < small ? small : v);
+  const V8 n = (c * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+  const V8 r = c - n * 0.693359375f - n * -2.12194440e-4f;
+  V8 p = 1.9875691500e-4f * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  const V8 e =
+      (p * r * r + r + 1.0f) * (V8)((__builtin_convertvector(n, I8) + 127) << 23);
+  const V8 m = e * (e + 2.0f);  // tanh(log1p(e)) = m / (m + 2) with m = e (e + 2)
+  out = v > big ? v : v * m / (m + 2.0f);
+}
+
+[[gnu::always_inline]] inline void MishAll(float* x, size_t size) {
+  size_t i = 0;
+  for (; i + 8 <= size; i += 8) Mish8(x + i);
+  float tail[8] = {};
+  std::copy(x + i, x + size, tail);
+  Mish8(tail);
+  std::copy(tail, tail + (size - i), x + i);
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& g, const float* x,
+                                                  int ldx, int rows, float* y, int ldy,
+                                                  bool accumulate) {
+  Gemm<8, 4>(g, x, ldx, rows, y, ldy, accumulate);
+}
+__attribute__((target("avx2,fma"))) void MishAvx2(float* x, size_t size) {
+  MishAll(x, size);
+}
+bool HasAvx2() {  // once; the answer is fixed for the process
+  static const bool has = (__builtin_cpu_init(), __builtin_cpu_supports("avx2") &&
+                                                     __builtin_cpu_supports("fma"));
+  return has;
+}
+#endif
+
+// W[o, kk] = weight(o, kk), packed.
+template <typename F>
+PackedGemm Pack(int out, int depth, std::span<const float> b, F weight) {
+  const size_t panels = (out + 15) / 16;
+  PackedGemm g{out, depth, std::vector<float>(panels * depth * 16),
+               std::vector<float>(panels * 16)};
+  std::copy(b.begin(), b.end(), g.bias.begin());
+  for (int o = 0; o < out; ++o)
+    for (int kk = 0; kk < depth; ++kk)
+      g.panels[(size_t(o / 16) * depth + kk) * 16 + o % 16] = weight(o, kk);
+  return g;
+}
+
+}  // namespace
+
+void PackedGemm::Apply(const float* x, int ldx, int rows, float* y, int ldy,
+                       bool accumulate) const {
+#if defined(__x86_64__)
+  if (HasAvx2()) return GemmAvx2(*this, x, ldx, rows, y, ldy, accumulate);
+#endif
+  Gemm<4, 2>(*this, x, ldx, rows, y, ldy, accumulate);
+}
+
+PackedGemm PackConv1d(std::span<const float> w, std::span<const float> b, int in, int k) {
+  return Pack(static_cast<int>(b.size()), in * k, b,
+              [&](int o, int kk) { return w[(size_t(o) * in + kk % in) * k + kk / in]; });
+}
+
+PackedGemm PackUpsample(std::span<const float> w, std::span<const float> b, int in,
+                        int out, int phase) {
+  // Taps on the window's rows 0 and 1: phase 0 (even outputs) 3, 1; phase 1: 2, 0.
+  const int taps[2][2] = {{3, 1}, {2, 0}};
+  return Pack(out, 2 * in, b, [&](int o, int kk) {
+    return w[(size_t(kk % in) * out + o) * 4 + taps[phase][kk / in]];
+  });
+}
+
+void Mish(std::span<float> x) {
+#if defined(__x86_64__)
+  if (HasAvx2()) return MishAvx2(x.data(), x.size());
+#endif
+  MishAll(x.data(), x.size());
+}
+
+void SinusoidalEmbedding(int t, std::span<float> out) {
+  const size_t half = out.size() / 2;
+  const double rate = std::log(10000.0) / static_cast<double>(half - 1);
+  for (size_t k = 0; k < half; ++k) {
+    const double angle = t * std::exp(-static_cast<double>(k) * rate);
+    out[k] = static_cast<float>(std::sin(angle));
+    out[half + k] = static_cast<float>(std::cos(angle));
+  }
+}
+
+void GroupNorm(int groups, int length, std::span<const float> gamma,
+               std::span<const float> beta, std::span<float> x) {
+  const int channels = static_cast<int>(gamma.size()), per_group = channels / groups;
+  for (int g = 0; g < groups; ++g) {
+    const Eigen::Map<const RowMatrixXf, 0, Eigen::OuterStride<>> block(
+        x.data() + g * per_group, length, per_group, Eigen::OuterStride<>(channels));
+    const float mean = block.mean();
+    const float variance = (block.array() - mean).square().mean();  // no cancellation
+    const float inv_std = 1.0f / std::sqrt(variance + kGroupNormEpsilon);
+    for (int l = 0; l < length; ++l) {
+      float* row = x.data() + l * channels;
+      for (int c = g * per_group; c < (g + 1) * per_group; ++c)
+        row[c] = (row[c] - mean) * (gamma[c] * inv_std) + beta[c];
+    }
+  }
+}
+
+namespace {
+
+struct Norm {
+  std::vector<float> gamma, beta;
+};
+struct Block {
+  int in = 0, out = 0;
+  PackedGemm conv0, conv1, residual;  // residual only when in != out
+  Norm norm0, norm1;
+  RowMatrixXf film_obs_w;  // [2 out, cond_dim]: the film.weight columns on Mish(obs)
+  RowMatrixXf film_step;   // [kNumTrainSteps, 2 out]: row t = W_s Mish(s(t)) + film.bias
+};
+struct Network {
+  UnetConfig config;
+  std::vector<Block> blocks;  // down (2 a level), mid (2), up (2 a level): call order
+  std::vector<PackedGemm> downsample, upsample;  // upsample: phases 0 and 1 a level
+  PackedGemm final_conv, final_out;
+  Norm final_norm;
+};
+
+template <typename... T>
+std::invalid_argument Error(const T&... parts) {
+  std::ostringstream message;
+  (message << ... << parts);
+  return std::invalid_argument(message.str());
+}
+
+std::string ShapeString(const std::vector<int64_t>& shape) {
+  std::string s = "[";
+  for (size_t i = 0; i < shape.size(); ++i)
+    s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + "]";
+}
+
+const std::vector<float>& Get(const TensorMap& weights, const std::string& name,
+                              const std::vector<int64_t>& shape) {
+  const auto it = weights.find(name);
+  const std::string what = "UnetForward: parameter '" + name + "' ";
+  if (it == weights.end())
+    throw Error(what, "is missing; expected shape ", ShapeString(shape));
+  const FloatTensor& t = it->second;
+  if (t.shape != shape)
+    throw Error(what, "has shape ", ShapeString(t.shape), "; expected ",
+                ShapeString(shape));
+  if (static_cast<int64_t>(t.values.size()) != t.numel())
+    throw Error(what, "holds ", t.values.size(), " values for shape ",
+                ShapeString(shape));
+  return t.values;
+}
+
+PackedGemm GetConv(const TensorMap& w, const std::string& p, int in, int out, int k) {
+  return PackConv1d(Get(w, p + ".weight", {out, in, k}), Get(w, p + ".bias", {out}), in,
+                    k);
+}
+
+Norm GetNorm(const TensorMap& w, const std::string& p, int channels) {
+  return {Get(w, p + ".weight", {channels}), Get(w, p + ".bias", {channels})};
+}
+
+// Mish(linear(x)) for the rows of x, Linear weight [out, in].
+RowMatrixXf MishLinear(const TensorMap& w, const std::string& p, const RowMatrixXf& x,
+                       int out) {
+  const int in = static_cast<int>(x.cols());
+  RowMatrixXf y =
+      x * ConstMatMap(Get(w, p + ".weight", {out, in}).data(), out, in).transpose();
+  y.rowwise() +=
+      Eigen::Map<const Eigen::RowVectorXf>(Get(w, p + ".bias", {out}).data(), out);
+  Mish({y.data(), size_t(y.size())});
+  return y;
+}
+
+// mish_step: [kNumTrainSteps, step_embed_dim], row t = Mish(s(t)).
+Block GetBlock(const TensorMap& w, const UnetConfig& config, const std::string& p, int in,
+               int out, const RowMatrixXf& mish_step) {
+  const int e = config.step_embed_dim, k = config.kernel_size;
+  Block block;
+  block.in = in;
+  block.out = out;
+  block.conv0 = GetConv(w, p + ".conv0", in, out, k);
+  block.norm0 = GetNorm(w, p + ".norm0", out);
+  block.conv1 = GetConv(w, p + ".conv1", out, out, k);
+  block.norm1 = GetNorm(w, p + ".norm1", out);
+  if (in != out) block.residual = GetConv(w, p + ".residual", in, out, 1);
+  const ConstMatMap film(
+      Get(w, p + ".film.weight", {2 * out, e + config.cond_dim}).data(), 2 * out,
+      e + config.cond_dim);
+  block.film_obs_w = film.rightCols(config.cond_dim);
+  block.film_step = mish_step * film.leftCols(e).transpose();
+  block.film_step.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(
+      Get(w, p + ".film.bias", {2 * out}).data(), 2 * out);
+  return block;
+}
+
+}  // namespace
+}  // namespace internal
+
+struct UnetForward::Impl {
+  std::shared_ptr<const internal::Network> net;
+  std::vector<Eigen::VectorXf> film_obs;  // per block: W_o Mish(obs), [2 out]
+  bool condition_set = false;
+  // Signals [length, channels] start `margin` floats into their buffer: zero rows in
+  // front stand for the left padding, and ZeroTail writes those on the right.
+  size_t margin = 0;
+  std::vector<float> a, b, h, cat, film, mish_obs;
+  std::vector<std::vector<float>> skips;
+
+  static float* D(std::vector<float>& v, size_t margin) { return v.data() + margin; }
+  static void ZeroTail(float* x, int length, int channels, int rows) {
+    std::fill_n(x + size_t(length) * channels, size_t(rows) * channels, 0.0f);
+  }
+
+  // out [length, block.out] = ResidualBlock(x [length, block.in]); uses h and film.
+  void RunBlock(int index, int t, float* x, int length, float* out) {
+    const internal::Block& block = net->blocks[index];
+    const int in = block.in, b = block.out, pad = net->config.kernel_size / 2;
+    const int groups = net->config.groups;
+    const size_t n = size_t(b) * length;
+    float* hidden = D(h, margin);
+    ZeroTail(x, length, in, pad);
+    block.conv0.Apply(x - pad * in, in, length, hidden, b);
+    internal::GroupNorm(groups, length, block.norm0.gamma, block.norm0.beta, {hidden, n});
+    internal::Mish({hidden, n});
+    const float* step = block.film_step.row(t).data();
+    const float* obs = film_obs[index].data();
+    for (int c = 0; c < 2 * b; ++c) film[c] = step[c] + obs[c];
+    for (int l = 0; l < length; ++l)
+      for (int c = 0; c < b; ++c)
+        hidden[l * b + c] = hidden[l * b + c] * film[c] + film[b + c];
+    ZeroTail(hidden, length, b, pad);
+    block.conv1.Apply(hidden - pad * b, b, length, out, b);
+    internal::GroupNorm(groups, length, block.norm1.gamma, block.norm1.beta, {out, n});
+    internal::Mish({out, n});
+    if (in != b) {
+      block.residual.Apply(x, in, length, out, b, /*accumulate=*/true);
+    } else {
+      for (size_t i = 0; i < n; ++i) out[i] += x[i];
+    }
+  }
+};
+
+UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
+  std::string why;
+  if (config.groups < 1)  // checked first: IsValid divides by groups
+    throw internal::Error("UnetForward: invalid config: groups = ", config.groups,
+                          "; must be >= 1");
+  if (!config.IsValid(&why)) throw internal::Error("UnetForward: invalid config: ", why);
+  auto net = std::make_shared<internal::Network>();
+  net->config = config;
+  const std::vector<int>& d = config.down_dims;
+  const int levels = static_cast<int>(d.size()), e = config.step_embed_dim;
+
+  // The step features of every t: Mish(s(t)) = Mish(linear2(Mish(linear1(emb(t))))).
+  internal::RowMatrixXf emb(kNumTrainSteps, e);
+  for (int t = 0; t < kNumTrainSteps; ++t)
+    internal::SinusoidalEmbedding(t, {emb.row(t).data(), size_t(e)});
+  const internal::RowMatrixXf mish_step = internal::MishLinear(
+      weights, "step_encoder.linear2",
+      internal::MishLinear(weights, "step_encoder.linear1", emb, 4 * e), e);
+
+  auto block = [&](const std::string& prefix, int in, int out) {
+    net->blocks.push_back(
+        internal::GetBlock(weights, config, prefix, in, out, mish_step));
+  };
+  for (int i = 0; i < levels; ++i) {
+    const std::string p = "down." + std::to_string(i);
+    block(p + ".res.0", i == 0 ? config.action_dim : d[i - 1], d[i]);
+    block(p + ".res.1", d[i], d[i]);
+    if (i < levels - 1)
+      net->downsample.push_back(
+          internal::GetConv(weights, p + ".downsample", d[i], d[i], 3));
+  }
+  block("mid.0", d.back(), d.back());
+  block("mid.1", d.back(), d.back());
+  for (int ind = 0; ind < levels - 1; ++ind) {
+    const int i = levels - 2 - ind;
+    const std::string p = "up." + std::to_string(ind);
+    block(p + ".res.0", 2 * d[i + 1], d[i]);
+    block(p + ".res.1", d[i], d[i]);
+    const auto& w = internal::Get(weights, p + ".upsample.weight", {d[i], d[i], 4});
+    const auto& b = internal::Get(weights, p + ".upsample.bias", {d[i]});
+    for (int phase : {0, 1})
+      net->upsample.push_back(internal::PackUpsample(w, b, d[i], d[i], phase));
+  }
+  net->final_conv =
+      internal::GetConv(weights, "final.conv0", d[0], d[0], config.kernel_size);
+  net->final_norm = internal::GetNorm(weights, "final.norm0", d[0]);
+  net->final_out = internal::GetConv(weights, "final.out", d[0], config.action_dim, 1);
+
+  impl_ = std::make_unique<Impl>();
+  Impl& m = *impl_;
+  m.net = net;
+  int max_channels = config.action_dim;
+  for (const internal::Block& b : net->blocks) {
+    m.film_obs.push_back(Eigen::VectorXf::Zero(2 * b.out));
+    max_channels = std::max({max_channels, b.in, b.out});
+  }
+  m.margin = size_t(std::max(config.kernel_size / 2, 1)) * max_channels;
+  const size_t size = 2 * m.margin + size_t(max_channels) * config.horizon;
+  for (auto* v : {&m.a, &m.b, &m.h, &m.cat}) v->assign(size, 0.0f);
+  m.skips.assign(levels, std::vector<float>(size, 0.0f));
+  m.film.assign(2 * max_channels, 0.0f);
+  m.mish_obs.assign(config.cond_dim, 0.0f);
+}
+
+UnetForward::UnetForward(const UnetForward& other)
+    : impl_(std::make_unique<Impl>(*other.impl_)) {}
+UnetForward& UnetForward::operator=(const UnetForward& other) {
+  if (this != &other) impl_ = std::make_unique<Impl>(*other.impl_);
+  return *this;
+}
+UnetForward::UnetForward(UnetForward&&) noexcept = default;
+UnetForward& UnetForward::operator=(UnetForward&&) noexcept = default;
+UnetForward::~UnetForward() = default;
+
+const UnetConfig& UnetForward::config() const { return impl_->net->config; }
+
+void UnetForward::SetCondition(std::span<const float> observation) {
+  const UnetConfig& config = impl_->net->config;
+  if (static_cast<int>(observation.size()) != config.cond_dim)
+    throw internal::Error("UnetForward::SetCondition: observation has ",
+                          observation.size(), " entries; cond_dim = ", config.cond_dim);
+  std::copy(observation.begin(), observation.end(), impl_->mish_obs.begin());
+  internal::Mish(impl_->mish_obs);
+  const Eigen::Map<const Eigen::VectorXf> mish_obs(impl_->mish_obs.data(),
+                                                   config.cond_dim);
+  for (size_t b = 0; b < impl_->film_obs.size(); ++b)
+    impl_->film_obs[b].noalias() = impl_->net->blocks[b].film_obs_w * mish_obs;
+  impl_->condition_set = true;
+}
+
+void UnetForward::PredictNoise(int t, std::span<const float> x, std::span<float> eps) {
+  Impl& m = *impl_;
+  const internal::Network& net = *m.net;
+  const UnetConfig& config = net.config;
+  const std::vector<int>& d = config.down_dims;
+  const int levels = static_cast<int>(d.size()), horizon = config.horizon;
+  const size_t n = size_t(config.action_dim) * horizon;
+  if (x.size() != n || eps.size() != n)
+    throw internal::Error("UnetForward::PredictNoise: x has ", x.size(), " and eps ",
+                          eps.size(), " entries; horizon * action_dim = ", n);
+  if (t < 0 || t >= kNumTrainSteps)
+    throw internal::Error("UnetForward::PredictNoise: t = ", t, "; must be in [0, ",
+                          kNumTrainSteps, ")");
+  if (config.cond_dim > 0 && !m.condition_set)
+    throw std::logic_error("UnetForward::PredictNoise: call SetCondition first");
+
+  float* cur = Impl::D(m.a, m.margin);
+  float* next = Impl::D(m.b, m.margin);
+  std::copy(x.begin(), x.end(), cur);
+  int length = horizon, index = 0;
+  for (int i = 0; i < levels; ++i) {
+    float* skip = Impl::D(m.skips[i], m.margin);
+    m.RunBlock(index++, t, cur, length, next);
+    m.RunBlock(index++, t, next, length, skip);
+    if (i < levels - 1) {  // window of output l: rows 2l - 1 .. 2l + 1
+      net.downsample[i].Apply(skip - d[i], 2 * d[i], length / 2, cur, d[i]);
+      length /= 2;
+    }
+  }
+  m.RunBlock(index++, t, Impl::D(m.skips.back(), m.margin), length, next);
+  m.RunBlock(index++, t, next, length, cur);
+  float* cat = Impl::D(m.cat, m.margin);
+  for (int ind = 0; ind < levels - 1; ++ind) {
+    const int i = levels - 2 - ind, c = d[i + 1];  // cur and the skip: [length, c]
+    const float* skip = Impl::D(m.skips[i + 1], m.margin);
+    for (int l = 0; l < length; ++l) {
+      std::copy_n(cur + l * c, c, cat + 2 * l * c);
+      std::copy_n(skip + l * c, c, cat + (2 * l + 1) * c);
+    }
+    m.RunBlock(index++, t, cat, length, next);
+    m.RunBlock(index++, t, next, length, cur);
+    Impl::ZeroTail(cur, length, d[i], 1);
+    net.upsample[2 * ind].Apply(cur - d[i], d[i], length, next, 2 * d[i]);
+    net.upsample[2 * ind + 1].Apply(cur, d[i], length, next + d[i], 2 * d[i]);
+    std::swap(cur, next);
+    length *= 2;
+  }
+  const int pad = config.kernel_size / 2;
+  const std::span<float> features(next, size_t(d[0]) * horizon);
+  Impl::ZeroTail(cur, horizon, d[0], pad);
+  net.final_conv.Apply(cur - pad * d[0], d[0], horizon, next, d[0]);
+  internal::GroupNorm(config.groups, horizon, net.final_norm.gamma, net.final_norm.beta,
+                      features);
+  internal::Mish(features);
+  net.final_out.Apply(next, d[0], horizon, eps.data(), config.action_dim);
+}
+
+}  // namespace glimpse

@@ -1,0 +1,114 @@
+// The forward pass of the conditional 1-D U-Net (unet_config.h) without LibTorch
+// (Eigen for the set-up): eps = network(x, t, c), the noise a DDPM/DDIM sampler
+// subtracts. Single-threaded; callers parallelise across trajectories.
+//
+// x and eps are horizon x action_dim, row-major (x[l * action_dim + a]), and so is
+// every signal inside: length x channels. With a few zero rows around each buffer, the
+// im2col matrix of a convolution, row l = [x[s l - k/2], ..., x[s l + k/2]], is the
+// buffer itself read with row stride s * channels, so each layer is one GEMM against
+// its weight reshaped at construction to [out, k * in] and packed in panels of 16
+// outputs (internal::PackedGemm; AVX2/FMA where the CPU has it).
+//
+// The conditioning c = [s(t), obs] enters every residual block only through its FiLM
+// layer film = W Mish(c) + b, linear in Mish(c) = [Mish(s(t)), Mish(obs)]: the step
+// half W_s Mish(s(t)) + b is tabulated for every t at construction, the observation
+// half W_o Mish(obs) once per SetCondition. PredictNoise allocates nothing.
+//
+//   UnetForward net(config, weights);   // throws naming a missing or misshapen weight
+//   net.SetCondition(obs);              // obs: config.cond_dim floats
+//   for (int t = 99; t >= 0; --t) {
+//     net.PredictNoise(t, x, eps);      // then the sampler's update of x from eps
+//   }
+//
+// An instance holds scratch buffers, so one thread uses it at a time. Copies share the
+// immutable weights and tables and are cheap: make one per thread.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "models/diffusion/float_tensor.h"
+#include "models/diffusion/unet_config.h"
+
+namespace glimpse {
+
+class UnetForward {
+ public:
+  // Diffusion steps t = 0 .. kNumTrainSteps - 1 that the step table covers.
+  static constexpr int kNumTrainSteps = 100;
+
+  // Validates the config and that every parameter named in unet_config.h exists with
+  // its shape; throws std::invalid_argument naming the parameter, the expected and the
+  // found shape. Parameters not named there are ignored.
+  UnetForward(const UnetConfig& config, const TensorMap& weights);
+  UnetForward(const UnetForward& other);
+  UnetForward& operator=(const UnetForward& other);
+  UnetForward(UnetForward&&) noexcept;
+  UnetForward& operator=(UnetForward&&) noexcept;
+  ~UnetForward();
+
+  // Fixes the observation conditioning (config.cond_dim floats) for the following
+  // PredictNoise calls; throws std::invalid_argument on a wrong length.
+  void SetCondition(std::span<const float> observation);
+
+  // eps = network(x, t, condition); x and eps are horizon * action_dim floats,
+  // row-major (horizon x action_dim), and t an integer step in [0, kNumTrainSteps).
+  // Throws std::invalid_argument on a wrong size or step, std::logic_error when
+  // cond_dim > 0 and SetCondition was never called. Deterministic: the same inputs give
+  // the same bits on one machine (a CPU without AVX2/FMA rounds differently).
+  void PredictNoise(int t, std::span<const float> x, std::span<float> eps);
+
+  const UnetConfig& config() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The layers of the forward pass, exposed for tests. Signals are length x channels,
+// row-major; weights are the LibTorch tensors' row-major values.
+namespace internal {
+
+// Mish(x) = x tanh(softplus(x)) in place, in the one-exp form x n / (n + 2) with
+// n = e^x (e^x + 2); x itself above 20, where PyTorch's softplus returns x.
+void Mish(std::span<float> x);
+
+// Chi et al.'s sinusoidal step embedding: out = [sin(t f_k), cos(t f_k)], k < half,
+// f_k = exp(-k log(10000) / (half - 1)), half = out.size() / 2.
+void SinusoidalEmbedding(int t, std::span<float> out);
+
+// GroupNorm(groups, C = gamma.size(), eps = 1e-5) of x [length, C] in place: each
+// group of C / groups consecutive channels is normalised by its mean and biased
+// variance over (channels in group x length), then scaled by gamma[c], shifted by
+// beta[c].
+void GroupNorm(int groups, int length, std::span<const float> gamma,
+               std::span<const float> beta, std::span<float> x);
+
+// y = x W^T + b for a weight W [out, depth], stored in panels of 16 outputs.
+struct PackedGemm {
+  static constexpr int kPanel = 16;
+  int out = 0;
+  int depth = 0;
+  std::vector<float> panels;  // [panel][kk][16]: W[16 panel + o, kk], zero past out
+  std::vector<float> bias;    // [16 panels], zero past out
+
+  // y[l ldy + o] = b[o] + sum_kk x[l ldx + kk] W[o, kk] for l < rows, o < out; with
+  // accumulate, adds that to y instead. x rows may overlap (ldx < depth).
+  void Apply(const float* x, int ldx, int rows, float* y, int ldy,
+             bool accumulate = false) const;
+};
+
+// Conv1d weight w [out, in, k] as W[o, j in + i] = w[o, i, j]: then output l of a
+// convolution with stride s and zero padding k/2 is row l of the GEMM over x [L, in]
+// read from x - (k/2) in with ldx = s in (rows outside [0, L) must read as zeros).
+PackedGemm PackConv1d(std::span<const float> w, std::span<const float> b, int in, int k);
+
+// One phase of ConvTranspose1d(in, out, 4, stride 2, padding 1), weight w [in, out, 4]:
+// y[2p] = b + w_3 x[p - 1] + w_1 x[p] (phase 0, window from row p - 1) and
+// y[2p + 1] = b + w_2 x[p] + w_0 x[p + 1] (phase 1, window from row p), w_j = w[:, :, j].
+PackedGemm PackUpsample(std::span<const float> w, std::span<const float> b, int in,
+                        int out, int phase);
+
+}  // namespace internal
+}  // namespace glimpse

@@ -1,0 +1,122 @@
+#include "models/diffusion/diffusion_model_file.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "test/models/diffusion/unet_test_weights.h"
+
+namespace glimpse {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+DiffusionModel SmallModel() {
+  DiffusionModel m;
+  m.observation.max_obstacles = 1;
+  m.unet.horizon = 8;
+  m.unet.down_dims = {8, 16};
+  m.unet.groups = 4;
+  m.unet.kernel_size = 3;
+  m.unet.step_embed_dim = 8;
+  m.unet.cond_dim = m.observation.cond_dim();
+  m.normalizer = ActionNormalizer({-1, -2, -0.1}, {1, 2, 0.1});
+  m.policy.executed_actions = 4;
+  m.training_json = R"({"note":"test"})";
+  m.weights = RandomUnetWeights(m.unet, 7, 0.3f);
+  return m;
+}
+
+class DiffusionModelFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("glimpse_model_file_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Bytes(const std::string& path) const {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+  void Put(const std::string& path, const std::string& bytes) const {
+    std::ofstream(path, std::ios::binary) << bytes;
+  }
+  fs::path dir_;
+};
+
+TEST_F(DiffusionModelFileTest, RoundTripIsExact) {
+  const DiffusionModel m = SmallModel();
+  WriteDiffusionModel(Path("m.gdp"), m, false);
+  const DiffusionModel r = ReadDiffusionModel(Path("m.gdp"));
+  EXPECT_EQ(r.unet, m.unet);
+  EXPECT_EQ(r.observation, m.observation);
+  EXPECT_EQ(r.policy, m.policy);
+  EXPECT_EQ(r.normalizer.min(), m.normalizer.min());
+  EXPECT_EQ(r.normalizer.max(), m.normalizer.max());
+  EXPECT_THAT(r.training_json, HasSubstr("test"));
+  ASSERT_EQ(r.weights.size(), m.weights.size());
+  for (const auto& [name, t] : m.weights) {
+    EXPECT_EQ(r.weights.at(name).shape, t.shape) << name;
+    EXPECT_EQ(r.weights.at(name).values, t.values) << name;
+  }
+}
+
+TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
+  Put(Path("m.gdp"), "mine");
+  EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallModel(), false), std::runtime_error);
+  EXPECT_EQ(Bytes(Path("m.gdp")), "mine");
+  WriteDiffusionModel(Path("m.gdp"), SmallModel(), true);
+  EXPECT_NO_THROW(ReadDiffusionModel(Path("m.gdp")));
+}
+
+TEST_F(DiffusionModelFileTest, RefusesMissingCorruptCutAndOtherVersions) {
+  auto message = [&](const std::string& path) -> std::string {
+    try {
+      ReadDiffusionModel(path);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  EXPECT_THAT(message(Path("none.gdp")), HasSubstr("none.gdp: cannot open"));
+  Put(Path("text.gdp"), "this is not a model at all, just text");
+  EXPECT_THAT(message(Path("text.gdp")), HasSubstr("magic"));
+
+  WriteDiffusionModel(Path("m.gdp"), SmallModel(), false);
+  const std::string good = Bytes(Path("m.gdp"));
+  Put(Path("cut.gdp"), good.substr(0, good.size() - 100));
+  EXPECT_THAT(message(Path("cut.gdp")), HasSubstr("cut short"));
+
+  std::string v2 = good;
+  const uint32_t version = 2;
+  std::memcpy(v2.data() + 8, &version, sizeof(version));
+  Put(Path("v2.gdp"), v2);
+  EXPECT_THAT(message(Path("v2.gdp")), HasSubstr("format version 2"));
+
+  std::string bad_header = good;
+  bad_header[25] = '#';  // inside the JSON header
+  Put(Path("header.gdp"), bad_header);
+  EXPECT_THAT(message(Path("header.gdp")), HasSubstr("header.gdp"));
+}
+
+TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
+  DiffusionModel m = SmallModel();
+  m.unet.cond_dim += 1;
+  std::string why;
+  EXPECT_FALSE(m.IsValid(&why));
+  EXPECT_THAT(why, HasSubstr("cond_dim"));
+  EXPECT_THROW(WriteDiffusionModel(Path("bad.gdp"), m, false), std::runtime_error);
+  EXPECT_FALSE(fs::exists(Path("bad.gdp")));
+}
+
+}  // namespace
+}  // namespace glimpse

@@ -1,0 +1,407 @@
+// Tests for models/diffusion/unet_forward.h: the layers against hand-computed values,
+// and the whole network against a slow reference written from the layer definitions
+// (plain loops, double precision) on random weights.
+#include "models/diffusion/unet_forward.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "test/models/diffusion/unet_test_weights.h"
+
+namespace glimpse {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Float round-off of the layers against their double definitions.
+constexpr double kLayerTolerance = 1e-5;
+// The float network against the double reference, relative to max(1, max |eps|): a
+// few thousand float products per output, through a dozen GroupNorms.
+constexpr double kForwardTolerance = 1e-4;
+
+using Signal = std::vector<std::vector<double>>;  // [channel][position]
+
+double MishOf(double x) { return x > 20.0 ? x : x * std::tanh(std::log1p(std::exp(x))); }
+
+// The network of unet_config.h, written for reading rather than speed.
+class ReferenceUnet {
+ public:
+  ReferenceUnet(const UnetConfig& config, const TensorMap& weights)
+      : c_(config), w_(weights) {}
+
+  // x and the result: horizon x action_dim, row-major.
+  std::vector<double> Forward(int t, const std::vector<float>& x,
+                              const std::vector<float>& obs) const {
+    const int e = c_.step_embed_dim, half = e / 2;
+    std::vector<double> emb(e);
+    for (int k = 0; k < half; ++k) {
+      const double f = std::exp(-k * std::log(10000.0) / (half - 1));
+      emb[k] = std::sin(t * f);
+      emb[half + k] = std::cos(t * f);
+    }
+    std::vector<double> hidden = Linear("step_encoder.linear1", emb);
+    for (double& v : hidden) v = MishOf(v);
+    std::vector<double> cond = Linear("step_encoder.linear2", hidden);
+    cond.insert(cond.end(), obs.begin(), obs.end());
+
+    Signal s(c_.action_dim, std::vector<double>(c_.horizon));
+    for (int l = 0; l < c_.horizon; ++l)
+      for (int a = 0; a < c_.action_dim; ++a) s[a][l] = x[l * c_.action_dim + a];
+    const int levels = static_cast<int>(c_.down_dims.size());
+    std::vector<Signal> skips;
+    for (int i = 0; i < levels; ++i) {
+      const std::string p = "down." + std::to_string(i);
+      s = Res(p + ".res.0", s, cond);
+      s = Res(p + ".res.1", s, cond);
+      skips.push_back(s);
+      if (i < levels - 1) s = Conv(p + ".downsample", s, 2);
+    }
+    s = Res("mid.1", Res("mid.0", s, cond), cond);
+    for (int ind = 0; ind < levels - 1; ++ind) {
+      const std::string p = "up." + std::to_string(ind);
+      const Signal skip = skips.back();
+      skips.pop_back();
+      s.insert(s.end(), skip.begin(), skip.end());
+      s = Res(p + ".res.1", Res(p + ".res.0", s, cond), cond);
+      s = ConvTranspose(p + ".upsample", s);
+    }
+    s = Conv("final.conv0", s, 1);
+    Norm("final.norm0", s);
+    for (auto& row : s)
+      for (double& v : row) v = MishOf(v);
+    s = Conv("final.out", s, 1);
+    std::vector<double> eps(c_.horizon * c_.action_dim);
+    for (int l = 0; l < c_.horizon; ++l)
+      for (int a = 0; a < c_.action_dim; ++a) eps[l * c_.action_dim + a] = s[a][l];
+    return eps;
+  }
+
+ private:
+  const FloatTensor& P(const std::string& name) const { return w_.at(name); }
+
+  std::vector<double> Linear(const std::string& p, const std::vector<double>& x) const {
+    const FloatTensor& w = P(p + ".weight");
+    const int out = w.shape[0], in = w.shape[1];
+    std::vector<double> y(out);
+    for (int o = 0; o < out; ++o) {
+      y[o] = P(p + ".bias").values[o];
+      for (int i = 0; i < in; ++i) y[o] += w.values[o * in + i] * x[i];
+    }
+    return y;
+  }
+
+  // Zero padding k / 2.
+  Signal Conv(const std::string& p, const Signal& x, int stride) const {
+    const FloatTensor& w = P(p + ".weight");
+    const int out = w.shape[0], in = w.shape[1], k = w.shape[2];
+    const int length = x[0].size(), out_length = (length - 1) / stride + 1;
+    Signal y(out, std::vector<double>(out_length));
+    for (int o = 0; o < out; ++o)
+      for (int l = 0; l < out_length; ++l) {
+        double sum = P(p + ".bias").values[o];
+        for (int i = 0; i < in; ++i)
+          for (int j = 0; j < k; ++j) {
+            const int s = stride * l + j - k / 2;
+            if (s >= 0 && s < length) sum += w.values[(o * in + i) * k + j] * x[i][s];
+          }
+        y[o][l] = sum;
+      }
+    return y;
+  }
+
+  Signal ConvTranspose(const std::string& p, const Signal& x) const {
+    const FloatTensor& w = P(p + ".weight");
+    const int in = w.shape[0], out = w.shape[1], length = x[0].size();
+    Signal y(out, std::vector<double>(2 * length));
+    for (int o = 0; o < out; ++o)
+      for (int m = 0; m < 2 * length; ++m) y[o][m] = P(p + ".bias").values[o];
+    for (int i = 0; i < in; ++i)
+      for (int o = 0; o < out; ++o)
+        for (int l = 0; l < length; ++l)
+          for (int j = 0; j < 4; ++j) {
+            const int m = 2 * l + j - 1;
+            if (m >= 0 && m < 2 * length)
+              y[o][m] += w.values[(i * out + o) * 4 + j] * x[i][l];
+          }
+    return y;
+  }
+
+  void Norm(const std::string& p, Signal& x) const {
+    const int channels = x.size(), length = x[0].size(), per = channels / c_.groups;
+    for (int g = 0; g < c_.groups; ++g) {
+      double mean = 0, var = 0;
+      for (int c = g * per; c < (g + 1) * per; ++c)
+        for (double v : x[c]) mean += v;
+      mean /= per * length;
+      for (int c = g * per; c < (g + 1) * per; ++c)
+        for (double v : x[c]) var += (v - mean) * (v - mean);
+      var /= per * length;
+      for (int c = g * per; c < (g + 1) * per; ++c)
+        for (double& v : x[c])
+          v = (v - mean) / std::sqrt(var + 1e-5) * P(p + ".weight").values[c] +
+              P(p + ".bias").values[c];
+    }
+  }
+
+  Signal Res(const std::string& p, const Signal& x,
+             const std::vector<double>& cond) const {
+    Signal h = Conv(p + ".conv0", x, 1);
+    Norm(p + ".norm0", h);
+    for (auto& row : h)
+      for (double& v : row) v = MishOf(v);
+    std::vector<double> mish_cond(cond);
+    for (double& v : mish_cond) v = MishOf(v);
+    const std::vector<double> film = Linear(p + ".film", mish_cond);
+    const int b = h.size();
+    for (int c = 0; c < b; ++c)
+      for (double& v : h[c]) v = film[c] * v + film[b + c];
+    h = Conv(p + ".conv1", h, 1);
+    Norm(p + ".norm1", h);
+    for (auto& row : h)
+      for (double& v : row) v = MishOf(v);
+    const Signal r = static_cast<int>(x.size()) != b ? Conv(p + ".residual", x, 1) : x;
+    for (int c = 0; c < b; ++c)
+      for (size_t l = 0; l < h[c].size(); ++l) h[c][l] += r[c][l];
+    return h;
+  }
+
+  UnetConfig c_;
+  const TensorMap& w_;
+};
+
+std::vector<float> RandomVector(int n, std::mt19937& rng, float scale) {
+  std::normal_distribution<float> normal(0.0f, scale);
+  std::vector<float> v(n);
+  for (float& x : v) x = normal(rng);
+  return v;
+}
+
+UnetConfig SmallConfig() {
+  UnetConfig c;
+  c.action_dim = 3;
+  c.horizon = 8;
+  c.down_dims = {8, 16};
+  c.groups = 4;
+  c.kernel_size = 3;
+  c.step_embed_dim = 8;
+  c.cond_dim = 5;
+  return c;
+}
+
+// Max |eps - reference| / max(1, max |reference|) over a few steps and inputs.
+double ForwardError(const UnetConfig& config, uint32_t seed) {
+  const TensorMap weights = RandomUnetWeights(config, seed, 1.0f);
+  UnetForward net(config, weights);
+  const ReferenceUnet reference(config, weights);
+  std::mt19937 rng(seed + 1);
+  const std::vector<float> obs = RandomVector(config.cond_dim, rng, 1.0f);
+  net.SetCondition(obs);
+  double worst = 0;
+  for (int t : {0, 1, 42, UnetForward::kNumTrainSteps - 1}) {
+    const std::vector<float> x =
+        RandomVector(config.horizon * config.action_dim, rng, 1.0f);
+    std::vector<float> eps(x.size());
+    net.PredictNoise(t, x, eps);
+    const std::vector<double> want = reference.Forward(t, x, obs);
+    double scale = 1, error = 0;
+    for (size_t i = 0; i < want.size(); ++i) {
+      scale = std::max(scale, std::abs(want[i]));
+      error = std::max(error, std::abs(eps[i] - want[i]));
+    }
+    worst = std::max(worst, error / scale);
+  }
+  return worst;
+}
+
+TEST(UnetForwardTest, MishKnownValues) {
+  std::vector<float> x = {0.0f, 1.0f, -1.0f, 25.0f};
+  internal::Mish(x);
+  EXPECT_EQ(x[0], 0.0f);
+  EXPECT_NEAR(x[1], 0.8650983882673103, kLayerTolerance);
+  EXPECT_NEAR(x[2], -0.30340146137410895, kLayerTolerance);
+  EXPECT_EQ(x[3], 25.0f);
+  // Longer than one internal chunk, across the whole range.
+  std::vector<float> y(1000);
+  for (size_t i = 0; i < y.size(); ++i) y[i] = -40.0f + 0.08f * i;
+  std::vector<float> mish = y;
+  internal::Mish(mish);
+  for (size_t i = 0; i < y.size(); ++i)
+    EXPECT_NEAR(mish[i], MishOf(y[i]), kLayerTolerance * std::max(1.0f, std::abs(y[i])))
+        << "x = " << y[i];
+}
+
+TEST(UnetForwardTest, SinusoidalEmbedding) {
+  std::vector<float> emb(8);
+  internal::SinusoidalEmbedding(0, emb);
+  EXPECT_THAT(emb, ::testing::ElementsAre(0, 0, 0, 0, 1, 1, 1, 1));
+  // half = 4: f_k = 10000^(-k / 3) = 1, 0.0464159, 0.00215443, 0.0001.
+  internal::SinusoidalEmbedding(3, emb);
+  const double f[] = {1.0, 0.046415888336127795, 0.0021544346900318843, 1e-4};
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(emb[k], std::sin(3 * f[k]), kLayerTolerance);
+    EXPECT_NEAR(emb[4 + k], std::cos(3 * f[k]), kLayerTolerance);
+  }
+}
+
+TEST(UnetForwardTest, GroupNormOfKnownVector) {
+  // x [length 2, channels 4], two groups of two channels: group 0 (channels 0, 1) =
+  // {1, 2, 3, 4}, mean 2.5, variance 1.25; group 1 = {10, 10, 10, 14}, mean 11, var 3.
+  std::vector<float> x = {1, 2, 10, 10, 3, 4, 10, 14};
+  const std::vector<float> gamma = {1, 2, 1, 1}, beta = {0, 0, 1, -1};
+  internal::GroupNorm(2, 2, gamma, beta, x);
+  const double s0 = 1 / std::sqrt(1.25 + 1e-5), s1 = 1 / std::sqrt(3 + 1e-5);
+  const double want[] = {-1.5 * s0, 2 * -0.5 * s0, 1 - 1 * s1, -1 - 1 * s1,
+                         0.5 * s0,  2 * 1.5 * s0,  1 - 1 * s1, -1 + 3 * s1};
+  for (int i = 0; i < 8; ++i) EXPECT_NEAR(x[i], want[i], kLayerTolerance) << i;
+}
+
+TEST(UnetForwardTest, ConvWithKnownKernel) {
+  // One channel, kernel [1, 2, 3], bias 0.5, x = [1, 2, 3, 4] between zero padding:
+  // y[l] = 0.5 + x[l - 1] + 2 x[l] + 3 x[l + 1].
+  const internal::PackedGemm conv =
+      internal::PackConv1d({{1.0f, 2.0f, 3.0f}}, {{0.5f}}, 1, 3);
+  const std::vector<float> padded = {0, 1, 2, 3, 4, 0};
+  std::vector<float> y(4);
+  conv.Apply(padded.data(), 1, 4, y.data(), 1);
+  EXPECT_THAT(y, ::testing::ElementsAre(8.5f, 14.5f, 20.5f, 11.5f));
+  // Stride 2 (the downsample): y[l] = 0.5 + x[2l - 1] + 2 x[2l] + 3 x[2l + 1].
+  std::vector<float> down(2);
+  conv.Apply(padded.data(), 2, 2, down.data(), 1);
+  EXPECT_THAT(down, ::testing::ElementsAre(8.5f, 20.5f));
+  // Two channels in, two out, kernel 2 (w[o, i, j]), no padding: y[l, o] = b[o] +
+  // sum_{i,j} w[o, i, j] x[l + j, i]; x rows (1, 2), (10, 20), (100, 200).
+  const std::vector<float> w = {
+      1, 2, 3, 4,   // o = 0: w[0, 0, :] = (1, 2), w[0, 1, :] = (3, 4)
+      0, 1, 0, 0};  // o = 1: picks x[l + 1, 0]
+  const internal::PackedGemm mix = internal::PackConv1d(w, {{0.0f, 1.0f}}, 2, 2);
+  const std::vector<float> x2 = {1, 2, 10, 20, 100, 200};
+  std::vector<float> y2(4);
+  mix.Apply(x2.data(), 2, 2, y2.data(), 2);
+  // l = 0: 1*1 + 2*10 + 3*2 + 4*20 = 107; l = 1: 10 + 200 + 60 + 800 = 1070.
+  EXPECT_THAT(y2, ::testing::ElementsAre(107, 11, 1070, 101));
+  // accumulate adds to y, and out = 20 spans a padded second panel.
+  std::vector<float> wide_w(20 * 1 * 1), wide_b(20, 1.0f);
+  for (int o = 0; o < 20; ++o) wide_w[o] = o;
+  const internal::PackedGemm wide = internal::PackConv1d(wide_w, wide_b, 1, 1);
+  std::vector<float> acc(40, 100.0f);
+  const std::vector<float> x3 = {1, 2};
+  wide.Apply(x3.data(), 1, 2, acc.data(), 20, /*accumulate=*/true);
+  for (int l = 0; l < 2; ++l)
+    for (int o = 0; o < 20; ++o) EXPECT_EQ(acc[l * 20 + o], 100 + 1 + o * x3[l]);
+}
+
+TEST(UnetForwardTest, UpsampleWithKnownKernel) {
+  // W[0, 0, :] = [1, 2, 3, 4], x = [1, 10]; y[2 l + j - 1] += W[j] x[l]:
+  // y = [2, 3 + 10, 4 + 20, 30] + 0.5. Phase 0 gives the even outputs, reading rows
+  // p - 1 and p; phase 1 the odd ones, reading p and p + 1.
+  const std::vector<float> w = {1, 2, 3, 4}, b = {0.5f}, padded = {0, 1, 10, 0};
+  std::vector<float> y(4);
+  internal::PackUpsample(w, b, 1, 1, 0).Apply(padded.data(), 1, 2, y.data(), 2);
+  internal::PackUpsample(w, b, 1, 1, 1).Apply(padded.data() + 1, 1, 2, y.data() + 1, 2);
+  EXPECT_THAT(y, ::testing::ElementsAre(2.5f, 13.5f, 24.5f, 30.5f));
+}
+
+TEST(UnetForwardTest, MatchesReferenceOnSmallConfig) {
+  EXPECT_LT(ForwardError(SmallConfig(), 11), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, MatchesReferenceOnOtherShapes) {
+  UnetConfig one_level = SmallConfig();  // no downsample, no up path
+  one_level.down_dims = {8};
+  EXPECT_LT(ForwardError(one_level, 12), kForwardTolerance);
+  UnetConfig three_levels = SmallConfig();  // kernel 5 on length 2, no observation
+  three_levels.down_dims = {8, 12, 16};
+  three_levels.kernel_size = 5;
+  three_levels.cond_dim = 0;
+  three_levels.action_dim = 2;
+  EXPECT_LT(ForwardError(three_levels, 13), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, MatchesReferenceOnDefaultConfig) {
+  UnetConfig config;
+  config.cond_dim = 48;
+  EXPECT_LT(ForwardError(config, 14), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
+  const UnetConfig config = SmallConfig();
+  UnetForward net(config, RandomUnetWeights(config, 3, 1.0f));
+  std::mt19937 rng(4);
+  const std::vector<float> obs1 = RandomVector(5, rng, 1.0f),
+                           obs2 = RandomVector(5, rng, 1.0f);
+  const std::vector<float> x = RandomVector(24, rng, 1.0f);
+  std::vector<float> first(24), again(24), other(24), copied(24);
+  net.SetCondition(obs1);
+  net.PredictNoise(17, x, first);
+  UnetForward copy = net;
+  net.SetCondition(obs2);
+  net.PredictNoise(17, x, other);
+  EXPECT_NE(first, other);
+  net.SetCondition(obs1);
+  net.PredictNoise(17, x, again);
+  copy.PredictNoise(17, x, copied);
+  EXPECT_EQ(first, again);
+  EXPECT_EQ(first, copied);
+}
+
+TEST(UnetForwardTest, EveryMissingParameterIsNamed) {
+  const UnetConfig config = SmallConfig();
+  const TensorMap weights = RandomUnetWeights(config, 5, 1.0f);
+  for (const UnetParameter& p : UnetParameters(config)) {
+    TensorMap missing = weights;
+    missing.erase(p.name);
+    try {
+      UnetForward net(config, missing);
+      ADD_FAILURE() << "no error without " << p.name;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr("'" + p.name + "' is missing")) << e.what();
+    }
+  }
+}
+
+TEST(UnetForwardTest, WrongShapeIsNamedWithBothShapes) {
+  const UnetConfig config = SmallConfig();
+  TensorMap weights = RandomUnetWeights(config, 6, 1.0f);
+  weights["up.0.res.0.conv0.weight"].shape = {8, 32, 1};  // same count, wrong layout
+  try {
+    UnetForward net(config, weights);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("'up.0.res.0.conv0.weight' has shape [8, 32, 1]; "
+                                    "expected [8, 32, 3]"));
+  }
+}
+
+TEST(UnetForwardTest, MisuseThrows) {
+  const UnetConfig config = SmallConfig();
+  const TensorMap weights = RandomUnetWeights(config, 7, 1.0f);
+  UnetForward net(config, weights);
+  std::vector<float> x(24), eps(24);
+  EXPECT_THROW(net.PredictNoise(0, x, eps), std::logic_error);  // no condition yet
+  const std::vector<float> too_short(4);
+  try {
+    net.SetCondition(too_short);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("observation has 4 entries; cond_dim = 5"));
+  }
+  net.SetCondition(std::vector<float>(5));
+  EXPECT_THROW(net.PredictNoise(UnetForward::kNumTrainSteps, x, eps),
+               std::invalid_argument);
+  EXPECT_THROW(net.PredictNoise(0, std::vector<float>(23), eps), std::invalid_argument);
+  UnetConfig bad = config;
+  bad.kernel_size = 4;
+  EXPECT_THAT(
+      [&] { UnetForward n(bad, weights); },
+      ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("kernel_size = 4")));
+}
+
+}  // namespace
+}  // namespace glimpse
