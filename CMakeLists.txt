@@ -16,6 +16,8 @@ find_package(CLI11 REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+# Debian's LibTorch (libtorch-dev), for training the diffusion policy only.
+find_package(Torch REQUIRED)
 
 # Layers link only downward: models <- inference <- estimators <- examples.
 add_subdirectory(models)

@@ -13,3 +13,8 @@ add_library(glimpse_estimators
 )
 target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(glimpse_estimators PUBLIC glimpse_inference PRIVATE Ceres::ceres)
+
+# Behaviour cloning of the diffusion policy: the estimators' only LibTorch target.
+add_library(glimpse_policy_training diffusion_policy_trainer.cc)
+target_include_directories(glimpse_policy_training PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(glimpse_policy_training PUBLIC glimpse_inference glimpse_diffusion_torch)

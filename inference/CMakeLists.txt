@@ -1,6 +1,8 @@
 # inference: random streams, the simulator, the likelihood engine.
 add_library(glimpse_inference
+  demonstrations.cc
   evaluation.cc
+  policy_rollout.cc
   frechet_distance.cc
   profile_likelihood.cc
   simulator.cc

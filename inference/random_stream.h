@@ -27,6 +27,7 @@ class RandomStream {
     kActionNoise = 3,  // action noise while simulating
     kMarginal = 4,     // Monte Carlo draws of the likelihood engine
     kEstimator = 5,    // estimators' own sampling
+    kPolicy = 6,       // a learned policy's own sampling (diffusion noise)
   };
 
   RandomStream(uint64_t seed, Purpose purpose) {

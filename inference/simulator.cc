@@ -9,6 +9,24 @@
 
 namespace glimpse {
 
+void NoticeObstacles(const World& world, const DetectionFunction& detection,
+                     const RandomStream& detection_draws, uint32_t trajectory, int t,
+                     double time, const AgentState& state,
+                     std::vector<DetectedObstacle>& noticed) {
+  noticed.clear();
+  const LocalFrame frame(state.position, state.psi);
+  for (size_t k = 0; k < world.obstacles.size(); ++k) {
+    const Obstacle& o = world.obstacles[k];
+    const Vec2 c = o.CentreAt(time);
+    const Vec2 local = frame(c);
+    const SensedObstacle sensed = MakeSensedObstacle(local.x(), local.y(), o.radius());
+    const double q = detection.Probability(sensed);
+    if (q > 0.0 && detection_draws.Uniform(trajectory, static_cast<uint32_t>(t),
+                                           static_cast<uint32_t>(k)) < q)
+      noticed.push_back({c, o.radius()});
+  }
+}
+
 std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel& model,
                                            std::span<const double> params,
                                            const TrajectorySpec& spec, uint64_t seed,
@@ -26,17 +44,8 @@ std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel&
     const AgentState& x = states.back();
     if (t > 0 && world.GoalReached(x.position)) break;
     context.time = t * spec.h;
-    noticed.clear();
-    const LocalFrame frame(x.position, x.psi);
-    for (size_t k = 0; k < world.obstacles.size(); ++k) {
-      const Obstacle& o = world.obstacles[k];
-      const Vec2 c = o.CentreAt(context.time);
-      const Vec2 local = frame(c);
-      const SensedObstacle sensed = MakeSensedObstacle(local.x(), local.y(), o.radius());
-      const double q = detection->Probability(sensed);
-      if (q > 0.0 && detection_draws.Uniform(trajectory, t, static_cast<uint32_t>(k)) < q)
-        noticed.push_back({c, o.radius()});
-    }
+    NoticeObstacles(world, *detection, detection_draws, trajectory, t, context.time, x,
+                    noticed);
     Action u = model.policy->Act(x, context, noticed);
     if (noisy) {
       const auto a = noise_draws.Uniforms(trajectory, t, 0);

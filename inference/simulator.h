@@ -19,6 +19,7 @@
 #include "models/agent_model.h"
 #include "models/dataset.h"
 #include "models/scenario.h"
+#include "inference/random_stream.h"
 
 namespace glimpse {
 
@@ -34,6 +35,15 @@ struct TrajectorySpec {
   int max_steps = 5000;
   ActionNoise noise;  // generation noise
 };
+
+// The obstacles an agent at `state` notices at step t (time t h): each obstacle whose
+// detection probability q_k is positive, when U(detection draws, trajectory, t, k) < q_k.
+// The simulator, the demonstrations of the diffusion policy and its roll-outs share
+// this, so the same seed notices the same obstacles in all three.
+void NoticeObstacles(const World& world, const DetectionFunction& detection,
+                     const RandomStream& detection_draws, uint32_t trajectory, int t,
+                     double time, const AgentState& state,
+                     std::vector<DetectedObstacle>& noticed);
 
 // One trajectory in `world` with parameters `params` (the observation model's order).
 // `trajectory` and `seed` address the detection and noise draws.

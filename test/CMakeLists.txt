@@ -2,6 +2,8 @@
 # (test/models/x_test.cc tests models/x.h).
 file(GLOB_RECURSE GLIMPSE_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+# Tests of the LibTorch targets build into their own executable (test/torch/).
+list(FILTER GLIMPSE_TEST_SOURCES EXCLUDE REGEX "_torch_test\\.cc$")
 
 add_executable(glimpse_tests ${GLIMPSE_TEST_SOURCES})
 target_include_directories(glimpse_tests PRIVATE ${PROJECT_SOURCE_DIR})
@@ -18,3 +20,11 @@ gtest_discover_tests(glimpse_tests DISCOVERY_TIMEOUT 60)
 # The custom-observation-model recipe, end to end: exits non-zero if the estimate of
 # the user's model is off by more than 1%.
 add_test(NAME examples.custom_observation_model COMMAND custom_observation_model 40)
+
+# The LibTorch side: the training network against the Eigen forward pass, and the
+# trainer (loss, reproduction of demonstrations, resume).
+file(GLOB GLIMPSE_TORCH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*_torch_test.cc)
+add_executable(glimpse_torch_tests ${GLIMPSE_TORCH_TEST_SOURCES})
+target_include_directories(glimpse_torch_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(glimpse_torch_tests PRIVATE glimpse_policy_training GTest::gmock GTest::gtest_main)
+gtest_discover_tests(glimpse_torch_tests DISCOVERY_TIMEOUT 60)

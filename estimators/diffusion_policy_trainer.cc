@@ -1,0 +1,284 @@
+#include "estimators/diffusion_policy_trainer.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <stdexcept>
+#include <thread>
+
+#include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/torch/unet_module.h"
+
+namespace glimpse {
+namespace {
+
+// SplitMix64: the batch of step k is drawn from a generator seeded Mix(seed ^ Mix(k)).
+uint64_t Mix(uint64_t z) {
+  z += 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+constexpr uint64_t kValidationStream = 0x76616c6964ull;  // "valid"
+
+std::string OptionsFingerprint(const DiffusionPolicyTrainer::Options& o, int cond_dim,
+                               size_t samples) {
+  std::string s = "steps=" + std::to_string(o.steps) + " batch=" + std::to_string(o.batch_size) +
+                  " lr=" + std::to_string(o.learning_rate) + " warmup=" +
+                  std::to_string(o.warmup_steps) + " seed=" + std::to_string(o.seed) +
+                  " cond=" + std::to_string(cond_dim) + " samples=" + std::to_string(samples) +
+                  " horizon=" + std::to_string(o.unet.horizon) + " dims=";
+  for (int d : o.unet.down_dims) s += std::to_string(d) + ",";
+  s += " kernel=" + std::to_string(o.unet.kernel_size);
+  return s;
+}
+
+double LearningRate(const DiffusionPolicyTrainer::Options& o, int step) {
+  if (step < o.warmup_steps) return o.learning_rate * (step + 1) / o.warmup_steps;
+  const double progress =
+      static_cast<double>(step - o.warmup_steps) / std::max(1, o.steps - o.warmup_steps);
+  return o.learning_rate * 0.5 * (1.0 + std::cos(std::numbers::pi * progress));
+}
+
+struct Tensors {
+  torch::Tensor actions;     // [N, H, 3] normalised
+  torch::Tensor conditions;  // [N, cond]
+};
+
+Tensors ToTensors(const Demonstrations& d, const ActionNormalizer& normalizer) {
+  std::vector<float> actions = d.actions;
+  normalizer.Normalize(actions);
+  const int64_t n = static_cast<int64_t>(d.size());
+  Tensors t;
+  t.actions = torch::from_blob(actions.data(), {n, d.horizon, Demonstrations::kActionDim},
+                               torch::kFloat32)
+                  .clone();
+  t.conditions =
+      torch::from_blob(const_cast<float*>(d.conditions.data()), {n, d.cond_dim}, torch::kFloat32)
+          .clone();
+  return t;
+}
+
+// The loss of `net` on a batch: noisy actions at steps t, noise eps.
+torch::Tensor Loss(UnetModule& net, const torch::Tensor& x0, const torch::Tensor& cond,
+                   const torch::Tensor& t, const torch::Tensor& eps,
+                   const torch::Tensor& sqrt_abar, const torch::Tensor& sqrt_one_minus) {
+  const torch::Tensor a = sqrt_abar.index_select(0, t).view({-1, 1, 1});
+  const torch::Tensor b = sqrt_one_minus.index_select(0, t).view({-1, 1, 1});
+  return torch::mse_loss(net->forward(a * x0 + b * eps, t, cond), eps);
+}
+
+void CopyParameters(torch::nn::Module& from, torch::nn::Module& to) {
+  torch::NoGradGuard no_grad;
+  auto src = from.parameters();
+  auto dst = to.parameters();
+  for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+}
+
+}  // namespace
+
+bool DiffusionPolicyTrainer::Options::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& message) {
+    if (why) *why = message;
+    return false;
+  };
+  if (steps < 1) return fail("steps = " + std::to_string(steps) + "; must be >= 1");
+  if (batch_size < 1) return fail("batch_size = " + std::to_string(batch_size) + "; must be >= 1");
+  if (!(learning_rate > 0.0) || !std::isfinite(learning_rate))
+    return fail("learning_rate = " + std::to_string(learning_rate) + "; must be positive");
+  if (warmup_steps < 1) return fail("warmup_steps = " + std::to_string(warmup_steps) + "; must be >= 1");
+  if (!(weight_decay >= 0.0)) return fail("weight_decay must be >= 0");
+  if (!(ema_max_decay >= 0.0 && ema_max_decay < 1.0)) return fail("ema_max_decay must be in [0, 1)");
+  if (validation_every < 1) return fail("validation_every must be >= 1");
+  if (validation_samples < 1) return fail("validation_samples must be >= 1");
+  if (resume && checkpoint_path.empty()) return fail("resume needs a checkpoint path");
+  return observation.IsValid(why);
+}
+
+DiffusionPolicyTrainer::DiffusionPolicyTrainer(Options options) : options_(std::move(options)) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("trainer options: " + why);
+}
+
+DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
+                                             const Demonstrations& validation,
+                                             Summary* summary) const {
+  const Options& o = options_;
+  const auto started = std::chrono::steady_clock::now();
+  if (training.size() == 0) throw std::invalid_argument("no training demonstrations");
+  if (training.cond_dim != o.observation.cond_dim())
+    throw std::invalid_argument("demonstrations have cond_dim " +
+                                std::to_string(training.cond_dim) + "; the encoder gives " +
+                                std::to_string(o.observation.cond_dim()));
+  if (training.horizon != o.unet.horizon)
+    throw std::invalid_argument("demonstrations have horizon " + std::to_string(training.horizon) +
+                                "; the network has " + std::to_string(o.unet.horizon));
+  torch::set_num_threads(o.threads > 0 ? o.threads
+                                       : static_cast<int>(std::thread::hardware_concurrency()));
+  UnetConfig config = o.unet;
+  config.cond_dim = training.cond_dim;
+
+  const ActionNormalizer normalizer = ActionNormalizer::Fit(training.actions, 3);
+  const Tensors train = ToTensors(training, normalizer);
+  const Demonstrations& val_source = validation.size() > 0 ? validation : training;
+  const Tensors val = ToTensors(val_source, normalizer);
+
+  const NoiseSchedule schedule(o.policy.diffusion_steps);
+  std::vector<float> sa, sb;
+  for (int t = 0; t < schedule.num_steps(); ++t) {
+    sa.push_back(static_cast<float>(std::sqrt(schedule.alpha_bar(t))));
+    sb.push_back(static_cast<float>(std::sqrt(1.0 - schedule.alpha_bar(t))));
+  }
+  const torch::Tensor sqrt_abar = torch::tensor(sa), sqrt_one_minus = torch::tensor(sb);
+
+  // Fixed validation draws: the same samples, steps and noise at every validation.
+  at::Generator vgen = at::detail::createCPUGenerator(Mix(o.seed ^ kValidationStream));
+  const int64_t nv = std::min<int64_t>(o.validation_samples, val.actions.size(0));
+  const torch::Tensor v_idx = torch::randperm(val.actions.size(0), vgen, torch::kLong).slice(0, 0, nv);
+  const torch::Tensor v_x0 = val.actions.index_select(0, v_idx);
+  const torch::Tensor v_cond = val.conditions.index_select(0, v_idx);
+  const torch::Tensor v_t = torch::randint(schedule.num_steps(), {nv}, vgen, torch::kLong);
+  const torch::Tensor v_eps = torch::randn(v_x0.sizes(), vgen);
+
+  torch::manual_seed(o.seed);  // initial weights
+  UnetModule net(config), ema(config);
+  CopyParameters(*net, *ema);
+  torch::optim::AdamW optimizer(
+      net->parameters(),
+      torch::optim::AdamWOptions(o.learning_rate).weight_decay(o.weight_decay));
+
+  auto validate = [&]() {
+    torch::NoGradGuard no_grad;
+    ema->eval();
+    double total = 0.0;
+    for (int64_t b = 0; b < nv; b += 512) {
+      const int64_t e = std::min<int64_t>(nv, b + 512);
+      total += Loss(ema, v_x0.slice(0, b, e), v_cond.slice(0, b, e), v_t.slice(0, b, e),
+                    v_eps.slice(0, b, e), sqrt_abar, sqrt_one_minus)
+                   .item<double>() *
+               static_cast<double>(e - b);
+    }
+    return total / static_cast<double>(nv);
+  };
+
+  const std::string fingerprint = OptionsFingerprint(o, config.cond_dim, training.size());
+  int start = 0;
+  double window_loss = 0.0;
+  int window_count = 0;
+  Summary s;
+  s.initial_validation_loss = validate();
+  if (o.resume) {
+    if (!std::filesystem::exists(o.checkpoint_path))
+      throw std::runtime_error(o.checkpoint_path + ": no checkpoint to resume from");
+    try {
+      torch::serialize::InputArchive archive;
+      archive.load_from(o.checkpoint_path);
+      c10::IValue value;
+      archive.read("fingerprint", value);
+      if (value.toStringRef() != fingerprint)
+        throw std::runtime_error("made with other options (" + value.toStringRef() +
+                                 "; now " + fingerprint + ")");
+      torch::serialize::InputArchive model_archive, ema_archive, optimizer_archive;
+      archive.read("model", model_archive);
+      archive.read("ema", ema_archive);
+      archive.read("optimizer", optimizer_archive);
+      net->load(model_archive);
+      ema->load(ema_archive);
+      optimizer.load(optimizer_archive);
+      archive.read("step", value);
+      start = static_cast<int>(value.toInt());
+      archive.read("initial_validation_loss", value);
+      s.initial_validation_loss = value.toDouble();
+    } catch (const c10::Error& e) {
+      throw std::runtime_error(o.checkpoint_path + ": cannot read the checkpoint: " +
+                               e.what_without_backtrace());
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(o.checkpoint_path + ": cannot resume: " + e.what());
+    }
+    s.resumed_from = start;
+  }
+
+  auto checkpoint = [&](int step) {
+    if (o.checkpoint_path.empty()) return;
+    torch::serialize::OutputArchive archive, model_archive, ema_archive, optimizer_archive;
+    net->save(model_archive);
+    ema->save(ema_archive);
+    optimizer.save(optimizer_archive);
+    archive.write("fingerprint", c10::IValue(fingerprint));
+    archive.write("step", c10::IValue(static_cast<int64_t>(step)));
+    archive.write("initial_validation_loss", c10::IValue(s.initial_validation_loss));
+    archive.write("model", model_archive);
+    archive.write("ema", ema_archive);
+    archive.write("optimizer", optimizer_archive);
+    // Written beside, then renamed: an interruption leaves the previous checkpoint.
+    const std::string tmp = o.checkpoint_path + ".tmp";
+    archive.save_to(tmp);
+    std::filesystem::rename(tmp, o.checkpoint_path);
+  };
+
+  net->train();
+  double validation_loss = NAN;
+  for (int step = start; step < o.steps; ++step) {
+    for (auto& group : optimizer.param_groups())
+      static_cast<torch::optim::AdamWOptions&>(group.options()).lr(LearningRate(o, step));
+    at::Generator gen = at::detail::createCPUGenerator(Mix(o.seed ^ Mix(step + 1)));
+    const torch::Tensor idx = torch::randint(train.actions.size(0), {o.batch_size}, gen, torch::kLong);
+    const torch::Tensor t = torch::randint(schedule.num_steps(), {o.batch_size}, gen, torch::kLong);
+    const torch::Tensor x0 = train.actions.index_select(0, idx);
+    const torch::Tensor eps = torch::randn(x0.sizes(), gen);
+    optimizer.zero_grad();
+    const torch::Tensor loss =
+        Loss(net, x0, train.conditions.index_select(0, idx), t, eps, sqrt_abar, sqrt_one_minus);
+    loss.backward();
+    optimizer.step();
+    {
+      torch::NoGradGuard no_grad;
+      const double decay = std::clamp(1.0 - std::pow(1.0 + step, -0.75), 0.0, o.ema_max_decay);
+      auto src = net->parameters();
+      auto dst = ema->parameters();
+      for (size_t i = 0; i < src.size(); ++i) dst[i].mul_(decay).add_(src[i], 1.0 - decay);
+    }
+    window_loss += loss.item<double>();
+    ++window_count;
+    const bool boundary = (step + 1) % o.validation_every == 0 || step + 1 == o.steps;
+    if (boundary) {
+      validation_loss = validate();
+      net->train();
+      s.training_loss = window_loss / window_count;
+      window_loss = 0.0;
+      window_count = 0;
+      checkpoint(step + 1);
+    }
+    if (o.progress) {
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      o.progress(step + 1, o.steps, loss.item<double>(), boundary ? validation_loss : NAN,
+                 elapsed);
+    }
+  }
+  if (start >= o.steps) validation_loss = validate();
+
+  s.steps_done = o.steps;
+  s.validation_loss = validation_loss;
+  s.training_samples = training.size();
+  s.validation_samples = static_cast<size_t>(nv);
+  s.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (summary) *summary = s;
+
+  DiffusionModel model;
+  model.unet = config;
+  model.observation = o.observation;
+  model.normalizer = normalizer;
+  model.policy = o.policy;
+  model.training_json = o.training_json;
+  model.weights = ExportWeights(*ema);
+  return model;
+}
+
+}  // namespace glimpse

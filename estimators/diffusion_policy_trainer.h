@@ -1,0 +1,77 @@
+// Behaviour cloning of a diffusion policy: estimating the policy's parameters theta_pi
+// from demonstrations, as the observation estimators estimate theta (LibTorch).
+//
+// Loss: E || eps - eps_theta(sqrt(abar_t) a + sqrt(1 - abar_t) eps, t, o) ||^2 over
+// samples (o, a) drawn uniformly across the training trajectories' frames, t uniform
+// on [0, T), eps ~ N(0, I), actions min-max normalised (action_normalizer.h). AdamW with
+// a linear warm-up and a cosine decay; an exponential moving average of the weights
+// (decay 1 - (1 + step)^-0.75, capped) is what the saved model holds.
+//
+// Reproducible and resumable: the batch of step k is a pure function of (seed, k), and
+// a checkpoint holds the weights, their average, AdamW's moments and k, so a run stopped
+// at any checkpoint and resumed ends bit-identical to an uninterrupted one (same thread
+// count).
+//
+//   DiffusionPolicyTrainer::Options options;  options.steps = 4000;
+//   DiffusionPolicyTrainer trainer(options);
+//   DiffusionModel model = trainer.Train(training, validation, &summary);
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "inference/demonstrations.h"
+#include "models/diffusion/diffusion_model_file.h"
+
+namespace glimpse {
+
+class DiffusionPolicyTrainer {
+ public:
+  struct Options {
+    UnetConfig unet;                      // cond_dim is taken from the demonstrations
+    ObservationEncoderConfig observation;  // recorded in the model; must match the demos
+    DiffusionPolicyConfig policy;
+    int steps = 4000;             // optimiser steps
+    int batch_size = 256;
+    double learning_rate = 5e-4;  // peak, after warm-up
+    int warmup_steps = 200;
+    double weight_decay = 1e-6;
+    double ema_max_decay = 0.9999;
+    int validation_every = 250;   // steps between validation losses and checkpoints
+    int validation_samples = 2048;
+    uint64_t seed = 1;
+    int threads = 0;              // LibTorch intra-op threads; 0: all hardware threads
+    std::string checkpoint_path;  // empty: no checkpoints
+    bool resume = false;          // continue from checkpoint_path
+    std::string training_json = "{}";  // recorded in the model
+    // Called after every step with (step, steps, training loss, validation loss or
+    // NaN, seconds elapsed).
+    std::function<void(int, int, double, double, double)> progress;
+
+    bool IsValid(std::string* why) const;
+  };
+
+  struct Summary {
+    int steps_done = 0;
+    int resumed_from = 0;        // the step the run continued from (0: fresh)
+    double training_loss = 0.0;  // mean over the last validation_every steps
+    double validation_loss = 0.0;  // of the averaged weights, on fixed draws
+    double initial_validation_loss = 0.0;
+    double wall_seconds = 0.0;
+    size_t training_samples = 0, validation_samples = 0;
+  };
+
+  explicit DiffusionPolicyTrainer(Options options);
+
+  // Throws std::invalid_argument on empty or mismatched demonstrations, and
+  // std::runtime_error naming the checkpoint file if it cannot be read or written or
+  // was made with other options.
+  DiffusionModel Train(const Demonstrations& training, const Demonstrations& validation,
+                       Summary* summary) const;
+
+ private:
+  Options options_;
+};
+
+}  // namespace glimpse

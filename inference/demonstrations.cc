@@ -1,0 +1,97 @@
+#include "inference/demonstrations.h"
+
+#include <algorithm>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "inference/parallel.h"
+#include "inference/random_stream.h"
+#include "inference/simulator.h"
+
+namespace glimpse {
+
+Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
+                                   const DemonstrationOptions& options,
+                                   std::span<const uint32_t> ids) {
+  std::string why;
+  if (!options.observation.IsValid(&why)) throw std::invalid_argument(why);
+  if (options.action_stride < 1 || options.horizon < 1 || options.frame_step < 1)
+    throw std::invalid_argument("action_stride, horizon and frame_step must be >= 1");
+  const std::vector<double> params = ParametersFromMap(model, data.info.truth);
+  const auto detection = model.observation->Bind(params);
+  const RandomStream draws(data.info.seed, RandomStream::Purpose::kDetection);
+  const ObservationEncoderConfig& enc = options.observation;
+  const int f = enc.frame_dim(), n = enc.observation_steps, s = options.action_stride;
+  const int h = options.horizon;
+
+  // Each trajectory's samples are built independently, then concatenated in id order.
+  std::vector<Demonstrations> parts(ids.size());
+  internal::ParallelFor(ids.size(), 0, [&](size_t j) {
+    const uint32_t id = ids[j];
+    if (id >= data.trajectories.size())
+      throw std::invalid_argument("trajectory " + std::to_string(id) + " is not in the dataset");
+    const Trajectory& tr = data.trajectories[id];
+    const int steps = static_cast<int>(tr.states.size()) - 1;
+    if (steps < 1) return;
+    std::vector<float> frames(static_cast<size_t>(steps) * f);
+    ObservationFrame frame;
+    frame.goal = tr.world.goal;
+    for (int t = 0; t < steps; ++t) {
+      frame.state = tr.states[t];
+      NoticeObstacles(tr.world, *detection, draws, id, t, t * data.info.h, frame.state,
+                      frame.detected);
+      EncodeFrame(frame, enc, std::span<float>(frames).subspan(static_cast<size_t>(t) * f, f));
+    }
+    Demonstrations& part = parts[j];
+    for (int t = 0; t < steps; t += options.frame_step) {
+      for (int k = 0; k < n; ++k) {
+        const int at = std::max(t - s * (n - 1 - k), 0);
+        part.conditions.insert(part.conditions.end(), frames.begin() + at * f,
+                               frames.begin() + (at + 1) * f);
+      }
+      for (int k = 0; k < h; ++k) {
+        const AgentState& from = tr.states[std::min(t + k * s, steps)];
+        const AgentState& to = tr.states[std::min(t + (k + 1) * s, steps)];
+        part.actions.push_back(static_cast<float>(to.position.x() - from.position.x()));
+        part.actions.push_back(static_cast<float>(to.position.y() - from.position.y()));
+        part.actions.push_back(static_cast<float>(WrapAngle(to.psi - from.psi)));
+      }
+      part.trajectory.push_back(id);
+    }
+  });
+
+  Demonstrations out;
+  out.cond_dim = enc.cond_dim();
+  out.horizon = h;
+  for (const Demonstrations& part : parts) {
+    out.conditions.insert(out.conditions.end(), part.conditions.begin(), part.conditions.end());
+    out.actions.insert(out.actions.end(), part.actions.begin(), part.actions.end());
+    out.trajectory.insert(out.trajectory.end(), part.trajectory.begin(), part.trajectory.end());
+  }
+  if (out.size() == 0)
+    throw std::invalid_argument("the dataset has no recorded steps to learn from");
+  return out;
+}
+
+void SplitTrajectories(size_t count, double validation_fraction, uint64_t seed,
+                       std::vector<uint32_t>& training, std::vector<uint32_t>& validation) {
+  if (!(validation_fraction >= 0.0 && validation_fraction < 1.0))
+    throw std::invalid_argument("validation_fraction = " + std::to_string(validation_fraction) +
+                                "; must be in [0, 1)");
+  std::vector<uint32_t> order(count);
+  std::iota(order.begin(), order.end(), 0u);
+  // Sort by an addressed uniform: a seeded shuffle that needs no sequential generator.
+  const RandomStream stream(seed, RandomStream::Purpose::kEstimator);
+  std::vector<double> key(count);
+  for (size_t i = 0; i < count; ++i) key[i] = stream.Uniform(static_cast<uint32_t>(i), 0, 7);
+  std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return key[x] < key[y]; });
+  size_t held = static_cast<size_t>(validation_fraction * static_cast<double>(count) + 0.5);
+  if (validation_fraction > 0.0 && count >= 2) held = std::clamp<size_t>(held, 1, count - 1);
+  validation.assign(order.begin(), order.begin() + held);
+  training.assign(order.begin() + held, order.end());
+  std::sort(validation.begin(), validation.end());
+  std::sort(training.begin(), training.end());
+}
+
+}  // namespace glimpse

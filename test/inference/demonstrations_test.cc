@@ -1,0 +1,136 @@
+// Tests for inference/demonstrations.h: sample counts, displacements by hand, and that
+// the policy's observations hold exactly the obstacles the demonstrator noticed.
+#include "inference/demonstrations.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "inference/simulator.h"
+#include "models/agent_model.h"
+
+namespace glimpse {
+namespace {
+
+// A hand-made trajectory: moving along +x at 1 per step, psi == phi == 0.
+Dataset StraightLine(int steps, std::vector<Obstacle> obstacles) {
+  Dataset d;
+  d.info.truth = {{"r_obs", 30.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
+  d.info.seed = 3;
+  Trajectory t;
+  t.world.start.position = Vec2(0, 0);
+  t.world.goal = Vec2(1000, 0);
+  t.world.obstacles = std::move(obstacles);
+  for (int k = 0; k <= steps; ++k) {
+    AgentState x;
+    x.position = Vec2(k, 0);
+    t.states.push_back(x);
+  }
+  d.trajectories.push_back(t);
+  return d;
+}
+
+TEST(DemonstrationsTest, DisplacementsByHandClampedAtTheEnd) {
+  const Dataset d = StraightLine(10, {});
+  DemonstrationOptions o;
+  o.action_stride = 3;
+  o.horizon = 4;
+  o.observation.max_obstacles = 0;
+  const std::vector<uint32_t> ids = {0};
+  const Demonstrations demos = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  ASSERT_EQ(demos.size(), 10u);  // one sample per recorded action
+  // Sample t = 5: displacements over [5,8], [8,10 (clamped)], then standing still.
+  const float* a = demos.actions.data() + 5 * 4 * 3;
+  EXPECT_FLOAT_EQ(a[0], 3.0f);
+  EXPECT_FLOAT_EQ(a[3], 2.0f);
+  EXPECT_FLOAT_EQ(a[6], 0.0f);
+  EXPECT_FLOAT_EQ(a[1], 0.0f);
+  EXPECT_FLOAT_EQ(a[2], 0.0f);
+  // Its first observation frame is step 5 - 3 = 2: position x = 2 / 640.
+  const float* c = demos.conditions.data() + 5 * demos.cond_dim;
+  EXPECT_FLOAT_EQ(c[0], 2.0f / 640.0f);
+  EXPECT_FLOAT_EQ(c[demos.cond_dim / 2], 5.0f / 640.0f);
+  o.frame_step = 4;
+  EXPECT_EQ(BuildDemonstrations(d, PaperAgentModel(), o, ids).size(), 3u);  // t = 0, 4, 8
+}
+
+TEST(DemonstrationsTest, ObservationsHoldOnlyWhatTheConeNoticed) {
+  // Ahead within range (seen), behind (never seen), far ahead (seen once near).
+  const Dataset d = StraightLine(40, {Obstacle::Static({20, 0}, 2.5), Obstacle::Static({-15, 0}, 2.5),
+                                      Obstacle::Static({80, 0}, 2.5)});
+  DemonstrationOptions o;
+  o.observation.max_obstacles = 3;
+  o.observation.observation_steps = 1;
+  const std::vector<uint32_t> ids = {0};
+  const Demonstrations demos = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  for (size_t s = 0; s < demos.size(); ++s) {
+    const float* c = demos.conditions.data() + s * demos.cond_dim;
+    const double x = s;  // the agent's position at step s
+    std::multiset<long> seen;
+    for (int k = 0; k < 3; ++k)
+      if (c[8 + 4 * k + 3] == 1.0f) seen.insert(std::lround(c[8 + 4 * k] * 100.0 + x));
+    std::multiset<long> expected;
+    for (double ox : {20.0, -15.0, 80.0}) {
+      const double ahead = ox - x;  // a disc of radius 2.5 on the axis is inside iff it reaches the apex or
+      // its near edge is within the range 30
+      if (ahead > -2.5 && ahead < 32.5) expected.insert(std::lround(ox));
+    }
+    EXPECT_EQ(seen, expected) << "step " << s;
+  }
+}
+
+TEST(DemonstrationsTest, SimulatedDatasetReproducesTheSimulatorsDetections) {
+  Scenario s = PaperScenario(60.0, 0.6, 0.5);
+  s.trajectories = 2;
+  s.max_steps = 300;
+  SimulationOptions so;
+  so.seed = 11;
+  const Dataset d = SimulateScenario(s, PaperAgentModel(), so);
+  DemonstrationOptions o;
+  o.observation.observation_steps = 1;
+  o.observation.max_obstacles = 30;
+  const std::vector<uint32_t> ids = {1};
+  const Demonstrations demos = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  const auto detection = PaperAgentModel().observation->Bind(std::vector<double>{60.0, 0.6, 0.5});
+  const RandomStream draws(11, RandomStream::Purpose::kDetection);
+  std::vector<DetectedObstacle> noticed;
+  size_t total = 0;
+  for (size_t t = 0; t < demos.size(); ++t) {
+    NoticeObstacles(d.trajectories[1].world, *detection, draws, 1, static_cast<int>(t), t * 1.0,
+                    d.trajectories[1].states[t], noticed);
+    int mask = 0;
+    for (int k = 0; k < 30; ++k) mask += demos.conditions[t * demos.cond_dim + 8 + 4 * k + 3] > 0;
+    EXPECT_EQ(mask, static_cast<int>(noticed.size())) << t;
+    total += noticed.size();
+  }
+  EXPECT_GT(total, 0u);  // the check saw some detections
+}
+
+TEST(DemonstrationsTest, SplitIsByTrajectorySeededAndComplete) {
+  std::vector<uint32_t> a, b, c, d;
+  SplitTrajectories(100, 0.1, 5, a, b);
+  EXPECT_EQ(a.size(), 90u);
+  EXPECT_EQ(b.size(), 10u);
+  std::vector<uint32_t> all = a;
+  all.insert(all.end(), b.begin(), b.end());
+  std::sort(all.begin(), all.end());
+  for (uint32_t i = 0; i < 100; ++i) EXPECT_EQ(all[i], i);
+  SplitTrajectories(100, 0.1, 5, c, d);
+  EXPECT_EQ(b, d);
+  SplitTrajectories(100, 0.1, 6, c, d);
+  EXPECT_NE(b, d);
+  SplitTrajectories(2, 0.01, 1, c, d);
+  EXPECT_EQ(d.size(), 1u);  // at least one held out
+  EXPECT_THROW(SplitTrajectories(10, 1.0, 1, c, d), std::invalid_argument);
+}
+
+TEST(DemonstrationsTest, EmptyDatasetIsRefused) {
+  Dataset d = StraightLine(0, {});
+  const std::vector<uint32_t> ids = {0};
+  EXPECT_THROW(BuildDemonstrations(d, PaperAgentModel(), {}, ids), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace glimpse

@@ -1,0 +1,167 @@
+// Tests for estimators/diffusion_policy_trainer.h on a tiny network: the loss falls, the
+// trained policy reproduces the demonstrated actions, and a stopped run resumed from
+// its checkpoint ends where an uninterrupted one does.
+#include "estimators/diffusion_policy_trainer.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "inference/simulator.h"
+#include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/unet_forward.h"
+
+#include <random>
+
+namespace glimpse {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TinyProblem {
+  Demonstrations training, validation;
+  DemonstrationOptions demo;
+};
+
+const TinyProblem& Problem() {
+  static const TinyProblem* problem = [] {
+    auto* p = new TinyProblem;
+    Scenario s = PaperScenario(70.0, 0.5236, 1.0);
+    s.trajectories = 6;
+    s.max_steps = 400;
+    SimulationOptions so;
+    so.seed = 21;
+    const Dataset d = SimulateScenario(s, PaperAgentModel(), so);
+    p->demo.observation.max_obstacles = 2;
+    p->demo.horizon = 8;
+    p->demo.action_stride = 4;
+    p->demo.frame_step = 2;
+    const std::vector<uint32_t> train = {0, 1, 2, 3, 4}, val = {5};
+    p->training = BuildDemonstrations(d, PaperAgentModel(), p->demo, train);
+    p->validation = BuildDemonstrations(d, PaperAgentModel(), p->demo, val);
+    return p;
+  }();
+  return *problem;
+}
+
+DiffusionPolicyTrainer::Options TinyOptions(int steps) {
+  DiffusionPolicyTrainer::Options o;
+  o.unet.horizon = 8;
+  o.unet.down_dims = {16, 32};
+  o.unet.groups = 4;
+  o.unet.kernel_size = 3;
+  o.unet.step_embed_dim = 16;
+  o.observation = Problem().demo.observation;
+  o.unet.cond_dim = o.observation.cond_dim();
+  o.policy.action_stride = 4;
+  o.policy.executed_actions = 4;
+  o.steps = steps;
+  o.batch_size = 64;
+  o.learning_rate = 2e-3;
+  o.warmup_steps = 20;
+  o.validation_every = 50;
+  o.validation_samples = 256;
+  o.threads = 1;
+  o.seed = 5;
+  return o;
+}
+
+TEST(DiffusionPolicyTrainerTest, LossFallsAndThePolicyReproducesDemonstratedActions) {
+  const TinyProblem& p = Problem();
+  DiffusionPolicyTrainer::Summary summary;
+  const DiffusionModel model =
+      DiffusionPolicyTrainer(TinyOptions(1500)).Train(p.training, p.validation, &summary);
+  EXPECT_EQ(summary.steps_done, 1500);
+  EXPECT_LT(summary.validation_loss, 0.35 * summary.initial_validation_loss);
+
+  // Deterministic DDIM from training observations reproduces the displacements far
+  // better than the best observation-blind policy does.
+  // The network is conditioned on the recorded encodings directly.
+  const int a = model.unet.horizon * 3;
+  std::vector<float> normals(a), actions(a);
+  std::mt19937 rng(3);
+  std::normal_distribution<float> normal;
+  double error = 0.0, baseline = 0.0;
+  int count = 0;
+  // The trivial policy: the mean displacement, whatever was observed.
+  double mean_dx = 0.0, mean_dy = 0.0;
+  for (size_t i = 0; i < p.training.actions.size(); i += 3) {
+    mean_dx += p.training.actions[i] / (p.training.actions.size() / 3);
+    mean_dy += p.training.actions[i + 1] / (p.training.actions.size() / 3);
+  }
+  UnetForward net(model.unet, model.weights);
+  for (size_t s = 0; s < p.training.size(); s += 37) {
+    for (float& z : normals) z = normal(rng);
+    net.SetCondition({p.training.conditions.data() + s * p.training.cond_dim,
+                      static_cast<size_t>(p.training.cond_dim)});
+    NoiseSchedule schedule(100);
+    std::copy(normals.begin(), normals.begin() + a, actions.begin());
+    std::vector<float> eps(a);
+    for (const SamplerStep& step : DdimPlan(schedule, 10)) {
+      net.PredictNoise(step.t, actions, eps);
+      schedule.Apply(step, eps, actions, normals);
+    }
+    model.normalizer.Unnormalize(actions);
+    for (int k = 0; k < 4; ++k) {  // the executed part
+      const float* truth = p.training.actions.data() + s * a + 3 * k;
+      error += std::hypot(actions[3 * k] - truth[0], actions[3 * k + 1] - truth[1]);
+      baseline += std::hypot(mean_dx - truth[0], mean_dy - truth[1]);
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 20);
+  // The conditional is learned: a third of the trivial policy's error at most.
+  EXPECT_LT(error, baseline / 3.0) << "learned " << error / count << ", trivial "
+                                   << baseline / count << " per action";
+}
+
+TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne) {
+  const TinyProblem& p = Problem();
+  const fs::path dir = fs::temp_directory_path() / ("glimpse_resume_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  DiffusionPolicyTrainer::Options o = TinyOptions(60);
+  o.validation_every = 20;
+  const DiffusionModel straight = DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
+
+  o.checkpoint_path = (dir / "run.ckpt").string();
+  DiffusionPolicyTrainer::Options stopping = o;
+  stopping.progress = [](int step, int, double, double, double) {
+    if (step == 40) throw std::runtime_error("interrupted");  // after the step-40 checkpoint
+  };
+  EXPECT_THROW(DiffusionPolicyTrainer(stopping).Train(p.training, p.validation, nullptr),
+               std::runtime_error);
+  ASSERT_TRUE(fs::exists(o.checkpoint_path));
+  o.resume = true;
+  DiffusionPolicyTrainer::Summary summary;
+  const DiffusionModel resumed = DiffusionPolicyTrainer(o).Train(p.training, p.validation, &summary);
+  EXPECT_EQ(summary.resumed_from, 40);
+  for (const auto& [name, t] : straight.weights)
+    EXPECT_EQ(resumed.weights.at(name).values, t.values) << name;
+
+  // A checkpoint made with other options is refused, naming the file.
+  DiffusionPolicyTrainer::Options other = o;
+  other.steps = 80;
+  try {
+    DiffusionPolicyTrainer(other).Train(p.training, p.validation, nullptr);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("run.ckpt"));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(DiffusionPolicyTrainerTest, RefusesEmptyAndMismatchedDemonstrations) {
+  EXPECT_THROW(DiffusionPolicyTrainer(TinyOptions(5)).Train({}, {}, nullptr), std::invalid_argument);
+  DiffusionPolicyTrainer::Options o = TinyOptions(5);
+  o.observation.max_obstacles = 3;  // another observation size than the demonstrations
+  EXPECT_THROW(DiffusionPolicyTrainer(o).Train(Problem().training, {}, nullptr),
+               std::invalid_argument);
+  o = TinyOptions(0);
+  EXPECT_THROW(DiffusionPolicyTrainer{o}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace glimpse
