@@ -7,3 +7,7 @@ target_link_libraries(bayesian_optimization_benchmark PRIVATE glimpse_estimators
 # Every estimator on every paper scenario: a Markdown table and SVG convergence plots.
 add_executable(estimator_benchmark estimator_benchmark.cc)
 target_link_libraries(estimator_benchmark PRIVATE glimpse_estimators CLI11::CLI11)
+
+# The diffusion policy: one control decision per sampler, a forward pass, a training step.
+add_executable(diffusion_policy_benchmark diffusion_policy_benchmark.cc)
+target_link_libraries(diffusion_policy_benchmark PRIVATE glimpse_policy_training benchmark::benchmark)

@@ -6,8 +6,10 @@ add_executable(glimpse
   cli/estimate_command.cc
   cli/evaluate_command.cc
   cli/simulate_command.cc
+  cli/rollout_command.cc
+  cli/train_policy_command.cc
 )
-target_link_libraries(glimpse PRIVATE glimpse_estimators CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(glimpse PRIVATE glimpse_estimators glimpse_policy_training CLI11::CLI11 nlohmann_json::nlohmann_json)
 set_target_properties(glimpse PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 add_executable(custom_observation_model custom_observation_model.cc)

@@ -18,6 +18,8 @@ void AddSimulateCommand(CLI::App& app);
 void AddEstimateCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddTrainPolicyCommand(CLI::App& app);
+void AddRolloutCommand(CLI::App& app);
 
 // "r_obs,theta_obs" -> {"r_obs", "theta_obs"}; rejects empty names.
 std::vector<std::string> SplitList(const std::string& list);

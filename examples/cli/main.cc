@@ -4,6 +4,8 @@
 //   glimpse simulate --scenario paper-obs-1 --out data/obs1
 //   glimpse estimate --data data/obs1 --estimator cem --params r_obs,theta_obs --json
 //   glimpse evaluate --data data/obs1 --estimate fit.json --json
+//   glimpse train-policy --data data/policy --out policy.gdp
+//   glimpse rollout --model policy.gdp --scenario paper-policy --trajectories 100 --json
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -17,6 +19,8 @@ int main(int argc, char** argv) {
   glimpse::cli::AddSimulateCommand(app);
   glimpse::cli::AddEstimateCommand(app);
   glimpse::cli::AddEvaluateCommand(app);
+  glimpse::cli::AddTrainPolicyCommand(app);
+  glimpse::cli::AddRolloutCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

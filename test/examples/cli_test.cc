@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "models/dataset_io.h"
+
 namespace glimpse {
 namespace {
 
@@ -79,7 +81,7 @@ class CliTest : public ::testing::Test {
 fs::path CliTest::dir_;
 
 TEST_F(CliTest, EveryCommandHasHelp) {
-  for (const char* c : {"simulate", "estimate", "evaluate", "demo"}) {
+  for (const char* c : {"simulate", "estimate", "evaluate", "demo", "train-policy", "rollout"}) {
     const CommandResult r = Glimpse(std::string(c) + " --help");
     EXPECT_EQ(r.status, 0) << c;
     EXPECT_THAT(r.out, HasSubstr("--")) << c;
@@ -215,6 +217,99 @@ TEST_F(CliTest, EvaluateRejectsABadEstimateFile) {
   std::ofstream(bad) << R"({"estimate": {"r_obs": "wide"}})";
   ExpectOneLineError(Glimpse("evaluate --data " + Data().string() + " --estimate " + bad.string()),
                      "estimate.r_obs");
+}
+
+
+// The diffusion policy end to end, on a tiny network: train-policy writes a model that
+// rollout reads, and bad input gets a one-line error and no output.
+TEST_F(CliTest, TrainPolicyThenRollout) {
+  const fs::path model = dir_ / "tiny.gdp";
+  fs::remove(model);
+  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+                            " --steps 20 --down-dims 16,32 --frame-step 8 --threads 1 --json";
+  const CommandResult r = Glimpse(train);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["steps"], 20);
+  EXPECT_LT(j["validation_loss"].get<double>(), j["initial_validation_loss"].get<double>());
+  EXPECT_TRUE(fs::exists(model));
+  EXPECT_THAT(r.err, HasSubstr("step 20 / 20"));  // progress on stderr
+
+  // Never overwritten without --force; the existing checkpoint is not silently reused.
+  const std::string before = Slurp(model);
+  ExpectOneLineError(Glimpse(train), "already exists");
+  EXPECT_EQ(Slurp(model), before);
+  fs::remove(model);
+  ExpectOneLineError(Glimpse(train), "--resume");
+
+  const CommandResult again = Glimpse(train + " --force");
+  ASSERT_EQ(again.status, 0) << again.err;
+  const CommandResult resumed = Glimpse(train + " --resume --force");
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);
+
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 2 --threads 1 --seed 3 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+  const auto k = nlohmann::json::parse(roll.out);
+  for (const char* field : {"goal_rate", "collision_rate", "proximity_rate"}) {
+    EXPECT_GE(k[field].get<double>(), 0.0) << field;
+    EXPECT_LE(k[field].get<double>(), 1.0) << field;
+  }
+  EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
+  EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
+  EXPECT_EQ(k["reference"]["goal_rate"].get<double>() >= 0.0, true);
+  // The same seed gives the same roll-outs on one and two threads.
+  const CommandResult two = Glimpse("rollout --model " + model.string() +
+                                    " --trajectories 2 --threads 2 --seed 3 --json");
+  ASSERT_EQ(two.status, 0) << two.err;
+  auto a = nlohmann::json::parse(two.out), b = k;
+  a.erase("decisions_per_second");
+  b.erase("decisions_per_second");
+  EXPECT_EQ(a, b);
+}
+
+TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
+  ExpectOneLineError(Glimpse("rollout --model " + (dir_ / "none.gdp").string()), "none.gdp");
+  const fs::path junk = dir_ / "junk.gdp";
+  std::ofstream(junk) << "not a model";
+  ExpectOneLineError(Glimpse("rollout --model " + junk.string()), "junk.gdp");
+
+  // A model whose network expects another observation size than its encoder gives.
+  const fs::path model = dir_ / "shape.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  ASSERT_EQ(Glimpse("train-policy --data " + Data().string() + " --out " + model.string() +
+                    " --steps 2 --down-dims 16,32 --frame-step 8 --threads 1")
+                .status,
+            0);
+  std::string bytes = Slurp(model);
+  const size_t at = bytes.find("\"max_obstacles\":5");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 16] = '4';
+  const fs::path other = dir_ / "other.gdp";
+  std::ofstream(other, std::ios::binary) << bytes;
+  ExpectOneLineError(Glimpse("rollout --model " + other.string()), "cond_dim");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --sampler fast"),
+                     "sampler 'fast'");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --r-obs -3"), "r_obs");
+}
+
+TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
+  const fs::path model = dir_ / "never.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string()),
+                     "nodata");
+  const fs::path empty = dir_ / "empty";
+  fs::remove_all(empty);
+  Dataset d;
+  d.info.truth = {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
+  d.trajectories.resize(1);
+  d.trajectories[0].states.resize(1);
+  WriteDataset(d, empty.string(), false);
+  ExpectOneLineError(Glimpse("train-policy --data " + empty.string() + " --out " + model.string()),
+                     "trajectory 0 has 1 states");
+  EXPECT_FALSE(fs::exists(model));
 }
 
 }  // namespace

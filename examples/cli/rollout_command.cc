@@ -1,0 +1,84 @@
+// glimpse rollout: drive the agent with a trained diffusion policy on new layouts,
+// next to the reference policy on the same layouts (inference/policy_rollout.h).
+#include <cstdio>
+#include <memory>
+
+#include "examples/cli/cli_common.h"
+#include "inference/policy_rollout.h"
+#include "inference/simulator.h"
+
+namespace glimpse::cli {
+
+void AddRolloutCommand(CLI::App& app) {
+  struct Args {
+    std::string model, scenario = "paper-policy", sampler;
+    int trajectories = 100, threads = 0;
+    double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
+    uint64_t seed = 1000;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "rollout", "Roll out a trained diffusion policy beside the reference policy");
+  cmd->add_option("--model", args->model, "model file (glimpse train-policy)")->required();
+  cmd->add_option("--scenario", args->scenario, "scenario of the layouts (default paper-policy)");
+  cmd->add_option("--trajectories", args->trajectories, "roll-outs (default 100)");
+  auto* r = cmd->add_option("--r-obs", args->r_obs, "observation range (default: the scenario's)");
+  auto* t = cmd->add_option("--theta-obs", args->theta_obs, "observation half-angle, radians");
+  auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability");
+  cmd->add_option("--seed", args->seed, "seed of layouts, detections and diffusion noise (default 1000)");
+  cmd->add_option("--sampler", args->sampler, "ddpm, ddim-K, hybrid, hybrid-K-M (default: the model's)");
+  cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
+  cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_flag("--json", args->json, "print one JSON object");
+  cmd->callback([args, r, t, p]() {
+    Scenario scenario = MakeScenario(args->scenario);
+    if (!r->empty()) scenario.truth["r_obs"] = args->r_obs;
+    if (!t->empty()) scenario.truth["theta_obs"] = args->theta_obs;
+    if (!p->empty()) scenario.truth["p_obs"] = args->p_obs;
+    if (args->trajectories < 1)
+      throw std::invalid_argument("--trajectories = " + std::to_string(args->trajectories) +
+                                  "; must be >= 1");
+    if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
+    PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
+    const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler);
+    RolloutOptions options;
+    options.seed = args->seed;
+    options.trajectories = args->trajectories;
+    options.agent_radius = args->agent_radius;
+    options.threads = args->threads;
+    options.progress = [](size_t d, size_t total) { Progress("rollout", d, total); };
+    const PolicyComparison c = CompareWithReference(scenario, policy, options);
+    ProgressDone();
+    auto rates = [](const RolloutSummary& s) {
+      return nlohmann::json{{"goal_rate", s.goal_rate},
+                            {"collision_rate", s.collision_rate},
+                            {"proximity_rate", s.proximity_rate}};
+    };
+    if (args->json) {
+      nlohmann::json j = rates(c.learned);
+      j["frechet_normalized"] = {{"mean", c.frechet_mean}, {"std", c.frechet_std}};
+      j["reference"] = rates(c.reference);
+      j["trajectories"] = args->trajectories;
+      j["observation"] = scenario.truth;
+      j["sampler"] = args->sampler.empty() ? policy.model().policy.sampler : args->sampler;
+      j["decisions_per_second"] = c.decisions_per_second;
+      j["seed"] = args->seed;
+      std::printf("%s\n", j.dump(2).c_str());
+      return;
+    }
+    std::printf("%d roll-outs on %s (r_obs %.4g, theta_obs %.4g, p_obs %.4g)\n",
+                args->trajectories, args->scenario.c_str(), scenario.truth["r_obs"],
+                scenario.truth["theta_obs"], scenario.truth["p_obs"]);
+    std::printf("%-22s %12s %12s\n", "", "learned", "reference");
+    std::printf("%-22s %12.3f %12s\n", "Frechet (normalised)", c.frechet_mean, "");
+    std::printf("%-22s %12.3f %12s\n", "  std", c.frechet_std, "");
+    std::printf("%-22s %12.3f %12.3f\n", "goal rate", c.learned.goal_rate, c.reference.goal_rate);
+    std::printf("%-22s %12.3f %12.3f\n", "collision rate", c.learned.collision_rate,
+                c.reference.collision_rate);
+    std::printf("%-22s %12.4f %12.4f\n", "proximity rate", c.learned.proximity_rate,
+                c.reference.proximity_rate);
+  });
+}
+
+}  // namespace glimpse::cli

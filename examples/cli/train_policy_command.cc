@@ -1,0 +1,143 @@
+// glimpse train-policy: behaviour cloning of a diffusion policy on a dataset folder
+// (estimators/diffusion_policy_trainer.h), written as one model file.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "estimators/diffusion_policy_trainer.h"
+#include "examples/cli/cli_common.h"
+#include "models/dataset_io.h"
+
+namespace glimpse::cli {
+
+void AddTrainPolicyCommand(CLI::App& app) {
+  struct Args {
+    std::string data, out, checkpoint, down_dims = "64,128,256";
+    int steps = 4000, batch_size = 256, threads = 0, stride = 4, horizon = 16, kernel = 5;
+    int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
+    double learning_rate = 5e-4, validation_fraction = 0.05;
+    uint64_t seed = 1;
+    bool resume = false, force = false, json = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "train-policy", "Train a diffusion policy on a dataset by behaviour cloning (LibTorch)");
+  cmd->add_option("--data", args->data, "dataset folder (glimpse simulate)")->required();
+  cmd->add_option("--out", args->out, "model file to write")->required();
+  cmd->add_option("--steps", args->steps, "optimiser steps (default 4000)");
+  cmd->add_option("--batch-size", args->batch_size, "samples per step (default 256)");
+  cmd->add_option("--learning-rate", args->learning_rate, "peak AdamW learning rate (default 5e-4)");
+  cmd->add_option("--seed", args->seed, "seed of weights, batches and split (default 1)");
+  cmd->add_option("--threads", args->threads, "LibTorch threads (default: all)");
+  cmd->add_option("--validation-fraction", args->validation_fraction,
+                  "trajectories held out for validation (default 0.05)");
+  cmd->add_option("--validation-every", args->validation_every,
+                  "steps between validation and checkpoints (default 250)");
+  cmd->add_option("--action-stride", args->stride, "simulation steps per action (default 4)");
+  cmd->add_option("--horizon", args->horizon, "actions predicted per decision (default 16)");
+  cmd->add_option("--executed-actions", args->executed, "actions executed per decision (default 8)");
+  cmd->add_option("--down-dims", args->down_dims, "U-Net widths (default 64,128,256)");
+  cmd->add_option("--kernel-size", args->kernel, "convolution kernel (default 5)");
+  cmd->add_option("--max-obstacles", args->max_obstacles,
+                  "nearest detected obstacles encoded (default 5)");
+  cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
+  cmd->add_option("--checkpoint", args->checkpoint, "checkpoint file (default OUT.ckpt)");
+  cmd->add_flag("--resume", args->resume, "continue from the checkpoint");
+  cmd->add_flag("--force", args->force, "replace an existing model file and checkpoint");
+  cmd->add_flag("--json", args->json, "print the training summary as JSON");
+  cmd->callback([args]() {
+    const std::string checkpoint = args->checkpoint.empty() ? args->out + ".ckpt" : args->checkpoint;
+    // Refuse before the work, not after it.
+    if (std::filesystem::exists(args->out) && !args->force)
+      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
+      throw std::runtime_error(checkpoint +
+                               ": a checkpoint exists; pass --resume to continue it or --force "
+                               "to start again");
+    const Dataset data = ReadDataset(args->data);
+    if (data.num_steps() == 0)
+      throw std::invalid_argument(args->data + ": the dataset has no recorded steps");
+
+    DiffusionPolicyTrainer::Options o;
+    o.steps = args->steps;
+    o.batch_size = args->batch_size;
+    o.learning_rate = args->learning_rate;
+    o.seed = args->seed;
+    o.threads = args->threads;
+    o.validation_every = args->validation_every;
+    o.observation.max_obstacles = args->max_obstacles;
+    o.unet.horizon = args->horizon;
+    o.unet.kernel_size = args->kernel;
+    o.unet.down_dims.clear();
+    for (const std::string& d : SplitList(args->down_dims)) o.unet.down_dims.push_back(std::stoi(d));
+    o.unet.cond_dim = o.observation.cond_dim();
+    o.policy.action_stride = args->stride;
+    o.policy.executed_actions = args->executed;
+    o.policy.body_fixed_sensor = true;
+    for (const Trajectory& tr : data.trajectories)
+      for (const AgentState& x : tr.states)
+        if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
+    o.checkpoint_path = checkpoint;
+    o.resume = args->resume;
+    std::string why;
+    if (!o.unet.IsValid(&why)) throw std::invalid_argument("train-policy: " + why);
+    if (args->executed < 1 || args->executed > args->horizon)
+      throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
+    o.training_json = nlohmann::json{{"data", args->data},
+                                     {"scenario", data.info.scenario},
+                                     {"data_seed", data.info.seed},
+                                     {"truth", data.info.truth},
+                                     {"steps", o.steps},
+                                     {"batch_size", o.batch_size},
+                                     {"learning_rate", o.learning_rate},
+                                     {"seed", o.seed}}
+                          .dump();
+    auto first_step = std::make_shared<int>(-1);  // a resumed run starts past 0
+    o.progress = [first_step](int step, int total, double loss, double val, double elapsed) {
+      if (*first_step < 0) *first_step = step - 1;
+      if (step % 25 != 0 && step != total && std::isnan(val)) return;
+      const double left = elapsed / std::max(1, step - *first_step) * (total - step);
+      std::fprintf(stderr, "train-policy: step %d / %d  loss %.4f%s  %.0f s elapsed, ~%.0f s left\n",
+                   step, total, loss,
+                   std::isnan(val) ? "" : ("  validation " + std::to_string(val)).c_str(),
+                   elapsed, left);
+    };
+
+    std::vector<uint32_t> train_ids, val_ids;
+    SplitTrajectories(data.trajectories.size(), args->validation_fraction, args->seed, train_ids,
+                      val_ids);
+    DemonstrationOptions d;
+    d.observation = o.observation;
+    d.action_stride = args->stride;
+    d.horizon = args->horizon;
+    d.frame_step = args->frame_step;
+    const Demonstrations training = BuildDemonstrations(data, PaperAgentModel(), d, train_ids);
+    const Demonstrations validation = val_ids.empty()
+                                          ? Demonstrations{}
+                                          : BuildDemonstrations(data, PaperAgentModel(), d, val_ids);
+    std::fprintf(stderr, "train-policy: %zu training samples from %zu trajectories, %zu validation from %zu\n",
+                 training.size(), train_ids.size(), validation.size(), val_ids.size());
+    DiffusionPolicyTrainer::Summary summary;
+    const DiffusionModel model = DiffusionPolicyTrainer(o).Train(training, validation, &summary);
+    WriteDiffusionModel(args->out, model, args->force);
+    const nlohmann::json report = {{"model", args->out},
+                                   {"steps", summary.steps_done},
+                                   {"resumed_from", summary.resumed_from},
+                                   {"training_loss", summary.training_loss},
+                                   {"validation_loss", summary.validation_loss},
+                                   {"initial_validation_loss", summary.initial_validation_loss},
+                                   {"training_samples", summary.training_samples},
+                                   {"wall_seconds", summary.wall_seconds}};
+    if (args->json) {
+      std::printf("%s\n", report.dump(2).c_str());
+    } else {
+      std::printf("wrote %s: %d steps, validation loss %.4f (from %.4f), %.0f s\n",
+                  args->out.c_str(), summary.steps_done, summary.validation_loss,
+                  summary.initial_validation_loss, summary.wall_seconds);
+    }
+  });
+}
+
+}  // namespace glimpse::cli

@@ -1,0 +1,169 @@
+#include "inference/policy_rollout.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <numbers>
+#include <stdexcept>
+
+#include "inference/frechet_distance.h"
+#include "inference/parallel.h"
+#include "inference/random_stream.h"
+#include "inference/simulator.h"
+
+namespace glimpse {
+namespace {
+
+// Box-Muller pairs from addressed uniforms: normals[i] for i < out.size().
+void FillNormals(const RandomStream& stream, uint32_t trajectory, uint32_t decision,
+                 std::span<float> out) {
+  for (size_t i = 0; i < out.size(); i += 4) {
+    const auto u = stream.Uniforms(trajectory, decision, static_cast<uint32_t>(i / 4));
+    const double r0 = std::sqrt(-2.0 * std::log(u[0])), r1 = std::sqrt(-2.0 * std::log(u[2]));
+    const double z[4] = {r0 * std::cos(2 * std::numbers::pi * u[1]),
+                         r0 * std::sin(2 * std::numbers::pi * u[1]),
+                         r1 * std::cos(2 * std::numbers::pi * u[3]),
+                         r1 * std::sin(2 * std::numbers::pi * u[3])};
+    for (size_t j = 0; j < 4 && i + j < out.size(); ++j) out[i + j] = static_cast<float>(z[j]);
+  }
+}
+
+}  // namespace
+
+std::vector<AgentState> RolloutTrajectory(const World& world, const DetectionFunction& detection,
+                                          DiffusionPolicy& policy, double h, int max_steps,
+                                          uint64_t seed, uint32_t trajectory,
+                                          size_t* decisions) {
+  const DiffusionModel& m = policy.model();
+  const int stride = m.policy.action_stride, executed = m.policy.executed_actions;
+  const int keep = m.observation.observation_steps;
+  const RandomStream detection_draws(seed, RandomStream::Purpose::kDetection);
+  const RandomStream noise(seed, RandomStream::Purpose::kPolicy);
+  std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
+
+  std::vector<AgentState> states{world.start};
+  std::vector<ObservationFrame> history(1);
+  history[0].state = world.start;
+  history[0].goal = world.goal;
+  NoticeObstacles(world, detection, detection_draws, trajectory, 0, 0.0, world.start,
+                  history[0].detected);
+  int t = 0;
+  uint32_t decision = 0;
+  bool done = false;
+  while (!done) {
+    FillNormals(noise, trajectory, decision++, normals);
+    policy.Plan(history, normals, actions);
+    for (int k = 0; k < executed && !done; ++k) {
+      const AgentState from = states.back();
+      const Vec2 d(actions[3 * k], actions[3 * k + 1]);
+      const double dpsi = actions[3 * k + 2];
+      for (int j = 1; j <= stride; ++j) {
+        AgentState x = from;
+        x.position = from.position + d * (static_cast<double>(j) / stride);
+        x.psi = WrapAngle(from.psi + dpsi * j / stride);
+        if (m.policy.body_fixed_sensor) x.phi = x.psi;
+        else if (d.norm() > 1e-12) x.phi = std::atan2(d.y(), d.x());
+        states.push_back(x);
+        ++t;
+        if (world.GoalReached(x.position) || t >= max_steps) {
+          done = true;
+          break;
+        }
+      }
+      ObservationFrame frame;
+      frame.state = states.back();
+      frame.goal = world.goal;
+      NoticeObstacles(world, detection, detection_draws, trajectory, t, t * h, frame.state,
+                      frame.detected);
+      history.push_back(std::move(frame));
+      if (static_cast<int>(history.size()) > keep) history.erase(history.begin());
+    }
+  }
+  if (decisions) *decisions += decision;
+  return states;
+}
+
+TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentState> states,
+                                    double h, const RolloutOptions& options) {
+  TrajectoryMetrics m;
+  if (states.empty()) return m;
+  m.reached_goal = world.GoalReached(states.back().position);
+  size_t near = 0;
+  for (size_t t = 0; t < states.size(); ++t) {
+    bool close = false;
+    for (const Obstacle& o : world.obstacles) {
+      const double d = (states[t].position - o.CentreAt(t * h)).norm();
+      if (d < o.radius() + options.agent_radius) m.collided = true;
+      if (d < options.proximity_radius) close = true;
+    }
+    near += close;
+  }
+  m.proximity_rate = static_cast<double>(near) / static_cast<double>(states.size());
+  return m;
+}
+
+PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionPolicy& policy,
+                                      const RolloutOptions& options) {
+  if (options.trajectories < 1)
+    throw std::invalid_argument("trajectories = " + std::to_string(options.trajectories) +
+                                "; must be >= 1");
+  const AgentModel reference = PaperAgentModel();
+  const std::vector<double> params = ParametersFromMap(reference, scenario.truth);
+  const auto detection = reference.observation->Bind(params);
+  const TrajectorySpec spec{scenario.h, scenario.max_steps, scenario.noise};
+  const size_t n = static_cast<size_t>(options.trajectories);
+
+  std::vector<TrajectoryMetrics> learned(n), ref(n);
+  PolicyComparison out;
+  out.frechet.resize(n);
+  std::atomic<size_t> done{0}, decisions{0};
+  std::mutex progress_mutex;
+  const auto started = std::chrono::steady_clock::now();
+  internal::ParallelFor(n, options.threads, [&](size_t i) {
+    DiffusionPolicy worker(policy);  // its own scratch buffers; the copy is cheap
+    const World world = DrawLayout(scenario, options.seed, static_cast<uint32_t>(i));
+    size_t count = 0;
+    const std::vector<AgentState> a = RolloutTrajectory(
+        world, *detection, worker, scenario.h, scenario.max_steps, options.seed,
+        static_cast<uint32_t>(i), &count);
+    decisions += count;
+    const std::vector<AgentState> b = SimulateTrajectory(world, reference, params, spec,
+                                                         options.seed, static_cast<uint32_t>(i));
+    std::vector<Vec2> pa, pb;
+    for (const AgentState& x : a) pa.push_back(x.position);
+    for (const AgentState& x : b) pb.push_back(x.position);
+    out.frechet[i] = NormalizedFrechet(pa, pb, world.start.position, world.goal);
+    learned[i] = MeasureTrajectory(world, a, scenario.h, options);
+    ref[i] = MeasureTrajectory(world, b, scenario.h, options);
+    const size_t finished = ++done;
+    if (options.progress) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      options.progress(finished, n);
+    }
+  });
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  out.decisions_per_second = static_cast<double>(decisions) / seconds;
+
+  auto summarise = [&](const std::vector<TrajectoryMetrics>& m) {
+    RolloutSummary s;
+    for (const TrajectoryMetrics& x : m) {
+      s.goal_rate += x.reached_goal;
+      s.collision_rate += x.collided;
+      s.proximity_rate += x.proximity_rate;
+    }
+    s.goal_rate /= n;
+    s.collision_rate /= n;
+    s.proximity_rate /= n;
+    return s;
+  };
+  out.learned = summarise(learned);
+  out.reference = summarise(ref);
+  for (double f : out.frechet) out.frechet_mean += f / n;
+  for (double f : out.frechet) out.frechet_std += (f - out.frechet_mean) * (f - out.frechet_mean) / n;
+  out.frechet_std = std::sqrt(out.frechet_std);
+  return out;
+}
+
+}  // namespace glimpse

@@ -1,0 +1,73 @@
+// Driving an agent with the learned diffusion policy, and comparing it with the
+// reference policy on the same obstacle layouts.
+//
+// A roll-out starts at the world's start. At every decision the policy plans horizon
+// displacements from the last observation frames; the first executed_actions are
+// carried out, each spread evenly over action_stride simulation steps (so states are
+// recorded at every step, as the simulator records them). After each action the agent
+// senses: it notices obstacles exactly as the simulator does (NoticeObstacles, draws
+// addressed by (seed, trajectory, step, obstacle)), so the policy sees only what its
+// observation model lets it see. It stops at the goal or after max_steps steps.
+// The diffusion noise comes from RandomStream(seed, kPolicy) at (trajectory, decision,
+// index): a roll-out is a pure function of its seed, whatever the thread count.
+//
+// Metrics per roll-out: reached the goal; collided (some step has an obstacle centre
+// nearer than its radius plus agent_radius); proximity rate (fraction of steps within
+// proximity_radius of some obstacle centre); normalised Frechet distance to the
+// reference policy's trajectory on the same layout, observation model and seed.
+//
+//   PolicyComparison c = CompareWithReference(MakeScenario("paper-policy"), policy, {});
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "models/agent_model.h"
+#include "models/diffusion/diffusion_policy.h"
+#include "models/scenario.h"
+
+namespace glimpse {
+
+struct RolloutOptions {
+  uint64_t seed = 1000;         // layouts, detections and diffusion noise
+  int trajectories = 100;
+  double agent_radius = 0.0;    // collision: centre distance < obstacle radius + this
+  double proximity_radius = 20.0;
+  int threads = 0;              // 0: all hardware threads
+  std::function<void(size_t, size_t)> progress;
+};
+
+struct TrajectoryMetrics {
+  bool reached_goal = false;
+  bool collided = false;
+  double proximity_rate = 0.0;
+};
+
+struct RolloutSummary {
+  double goal_rate = 0.0, collision_rate = 0.0, proximity_rate = 0.0;
+};
+
+struct PolicyComparison {
+  double frechet_mean = 0.0, frechet_std = 0.0;  // normalised, population std
+  std::vector<double> frechet;                   // per roll-out
+  RolloutSummary learned, reference;
+  double decisions_per_second = 0.0;             // learned policy, all threads
+};
+
+// One roll-out of `policy` in `world`, detecting through `detection`.
+std::vector<AgentState> RolloutTrajectory(const World& world, const DetectionFunction& detection,
+                                          DiffusionPolicy& policy, double h, int max_steps,
+                                          uint64_t seed, uint32_t trajectory,
+                                          size_t* decisions = nullptr);
+
+TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentState> states,
+                                    double h, const RolloutOptions& options);
+
+// Roll-outs of `policy` and of the scenario's reference agent (PaperAgentModel) on
+// options.trajectories layouts DrawLayout(scenario, options.seed, i), both observing
+// with the scenario's truth.
+PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionPolicy& policy,
+                                      const RolloutOptions& options);
+
+}  // namespace glimpse
