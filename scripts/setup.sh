@@ -8,6 +8,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev librandom123-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libtorch-dev libopenblas0-pthread
 )
 missing=()
 for p in "${packages[@]}"; do
@@ -18,6 +19,17 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# LibTorch runs on the system BLAS: make sure it is OpenBLAS, not the reference one
+# (about 5 GFLOP/s), whenever both are installed.
+openblas=/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3
+if [ -e "$openblas" ] && command -v update-alternatives >/dev/null; then
+  current=$(readlink -f /usr/lib/x86_64-linux-gnu/libblas.so.3 || true)
+  if [ "$current" != "$(readlink -f "$openblas")" ]; then
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO update-alternatives --set libblas.so.3-x86_64-linux-gnu "$openblas"
+  fi
 fi
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Reproduces the paper's imitation figures with the command line: simulate paper-policy
+# (500 trajectories, seed 1), train the diffusion policy on it (unless MODEL exists),
+# then roll it out on 100 new layouts (seed 1000) with the training observation model
+# and with the three observation models of the paper's modularity table, each next to
+# the reference policy on the same layouts. Prints a Markdown table on stdout.
+#
+#   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER]
+# defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:-$(mktemp -d)}
+model=${2:-$work/policy.gdp}
+sampler=${3:-hybrid}
+glimpse=build/glimpse
+mkdir -p "$work"
+
+data="$work/paper-policy"
+[ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 --out "$data" >/dev/null 2>&1
+if [ ! -e "$model" ]; then
+  resume=""; [ -e "$model.ckpt" ] && resume="--resume"
+  "$glimpse" train-policy --data "$data" --out "$model" $resume --json >"$work/train.json"
+fi
+
+echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | reference goal / collision / proximity |"
+echo "|---|---|---|---|---|---|---|"
+for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77"; do
+  set -- $setting
+  out="$work/rollout_$1_$2.json"
+  "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
+    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --json >"$out" 2>/dev/null
+  python3 - "$out" "$1" "$2" "$3" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1])); r = j["reference"]
+print(f"| ({sys.argv[2]}, {sys.argv[3]}) | {sys.argv[4]} | {j['frechet_normalized']['mean']:.2f} +/- "
+      f"{j['frechet_normalized']['std']:.2f} | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
+      f"{j['proximity_rate']:.4f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / {r['proximity_rate']:.4f} |")
+PY
+done
