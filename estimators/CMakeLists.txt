@@ -1,6 +1,7 @@
 # estimators: CEM (and more), behind one interface.
 add_library(glimpse_estimators
   bayesian_optimization.cc
+  bootstrap.cc
   ceres_refinement.cc
   chained_estimator.cc
   cross_entropy_method.cc

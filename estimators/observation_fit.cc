@@ -19,6 +19,10 @@ namespace {
 
 // Half-width, as a fraction of the bounds, of the box the intervals are first sought in.
 constexpr double kUncertaintyWindow = 0.05;
+// The bootstrap's first step as a fraction of the bounds: its floor when the profile
+// interval is a single point, and its value when there is no profile (Monte Carlo).
+constexpr double kMinBootstrapStep = 1e-9;
+constexpr double kFallbackBootstrapStep = 1e-3;
 
 // Evaluates on an engine restricted to the estimator's latest focus box, rebuilt each
 // time some coordinate's width has at least halved; points outside it go to the full
@@ -76,6 +80,10 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   FitResult fit;
   fit.truth = data->info.truth;
   for (const ParameterSpec& s : specs) fit.names.push_back(s.name);
+
+  std::string why;
+  if (options.bootstrap && !options.bootstrap_options.IsValid(&why))
+    throw std::invalid_argument("bootstrap: " + why);  // before the costly part
 
   EstimationProblem problem;
   problem.names = fit.names;
@@ -146,7 +154,12 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   const auto estimator = MakeEstimator(options.estimator);
   fit.estimate = estimator->Estimate(problem, options.estimator_options);
   fit.at_estimate = engine.Evaluate(fit.estimate.params);
-  if (options.uncertainty && !options.likelihood.force_monte_carlo) {
+  // The profile intervals are also the bootstrap's step scale, so they are computed
+  // for either; Monte Carlo has no exact profile.
+  const bool intervals_wanted = options.uncertainty || options.bootstrap;
+  std::unique_ptr<TrajectoryLikelihood> local;
+  Uncertainty u;
+  if (intervals_wanted && !options.likelihood.force_monte_carlo) {
     // Intervals are far narrower than the box: work on an engine restricted to
     // kUncertaintyWindow of the bounds around the estimate, and fall back to the full
     // box if an interval reaches the window's edge.
@@ -156,23 +169,44 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
       lo[i] = std::max(problem.lower[i], fit.estimate.params[i] - w);
       hi[i] = std::min(problem.upper[i], fit.estimate.params[i] + w);
     }
-    const TrajectoryLikelihood local = engine.Restricted(lo, hi);
-    Uncertainty u = EstimateUncertainty(local, fit.estimate.params, problem.estimated, lo, hi,
-                                        options.uncertainty_options);
+    local = std::make_unique<TrajectoryLikelihood>(engine.Restricted(lo, hi));
+    u = EstimateUncertainty(*local, fit.estimate.params, problem.estimated, lo, hi,
+                            options.uncertainty_options);
     bool at_edge = false;
     for (size_t k = 0; k < problem.estimated.size(); ++k) {
       const int i = problem.estimated[k];
       at_edge = at_edge || (u.intervals[k].first <= lo[i] && lo[i] > problem.lower[i]) ||
                 (u.intervals[k].second >= hi[i] && hi[i] < problem.upper[i]);
     }
-    if (at_edge)
+    if (at_edge) {
+      local.reset();
       u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated, problem.lower,
                               problem.upper, options.uncertainty_options);
-    fit.estimate.intervals = u.intervals;
-    fit.estimate.correlation = u.correlation;
-    fit.estimate.standard_errors = u.standard_errors;
-    fit.estimate.sandwich_standard_errors = u.sandwich_standard_errors;
-    fit.estimate.interval_method = u.method;
+    }
+    if (options.uncertainty) {
+      fit.estimate.intervals = u.intervals;
+      fit.estimate.correlation = u.correlation;
+      fit.estimate.standard_errors = u.standard_errors;
+      fit.estimate.sandwich_standard_errors = u.sandwich_standard_errors;
+      fit.estimate.interval_method = u.method;
+    }
+  }
+  if (options.bootstrap) {
+    // First steps: half the profile interval (about two standard errors), or a small
+    // fraction of the bounds where there is none.
+    std::vector<double> steps;
+    for (size_t k = 0; k < problem.estimated.size(); ++k) {
+      const int i = problem.estimated[k];
+      const double width = problem.upper[i] - problem.lower[i];
+      const double half =
+          k < u.intervals.size() ? 0.5 * (u.intervals[k].second - u.intervals[k].first) : 0.0;
+      steps.push_back(k < u.intervals.size()
+                          ? std::max(half, kMinBootstrapStep * width)
+                          : kFallbackBootstrapStep * width);
+    }
+    fit.bootstrap = BootstrapIntervals(local ? *local : engine, fit.estimate.params,
+                                       problem.estimated, problem.lower, problem.upper, steps,
+                                       options.bootstrap_options);
   }
   return fit;
 }

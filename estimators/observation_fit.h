@@ -7,6 +7,7 @@
 // estimator runs on it.
 //
 //   FitOptions options;  options.parameters = {"r_obs", "theta_obs"};
+//   options.bootstrap = true;  // optional: percentile intervals over trajectories
 //   FitResult fit = FitObservationModel(data, PaperAgentModel(), options);
 #pragma once
 
@@ -15,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "estimators/bootstrap.h"
 #include "estimators/estimator.h"
 #include "estimators/uncertainty.h"
 #include "inference/trajectory_likelihood.h"
@@ -33,6 +35,10 @@ struct FitOptions {
   LikelihoodOptions likelihood;
   bool uncertainty = true;  // attach intervals and correlation (estimators/uncertainty.h)
   UncertaintyOptions uncertainty_options;
+  // Also attach bootstrap intervals (estimators/bootstrap.h): replicates start at the
+  // estimate, with first steps of half the profile interval.
+  bool bootstrap = false;
+  BootstrapOptions bootstrap_options;
 };
 
 struct FitResult {
@@ -42,6 +48,9 @@ struct FitResult {
   LikelihoodResult at_estimate;        // the engine's full report at the estimate
   std::map<std::string, double> truth;  // as recorded in the dataset
   double setup_seconds = 0.0;           // building the engine's cache
+  // Percentile intervals and standard errors over trajectories, in `estimated` order;
+  // empty unless FitOptions::bootstrap.
+  BootstrapResult bootstrap;
 };
 
 // Throws std::invalid_argument naming the parameter for unknown names, a missing truth

@@ -112,7 +112,7 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
   const EstimatorSummary& s = fit.estimate.summary;
   nlohmann::json trace = nlohmann::json::array();
   for (const TracePoint& p : s.trace) trace.push_back({p.evaluations, p.best_value});
-  return {
+  nlohmann::json out = {
       {"estimate", estimate},
       {"fixed", fixed},
       {"interval", interval},
@@ -135,6 +135,26 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
       {"trajectories", trajectories},
       {"trace", trace},
   };
+  const BootstrapResult& b = fit.bootstrap;
+  if (!b.intervals.empty()) {  // only when asked for: the default output is unchanged
+    nlohmann::json bi = nlohmann::json::object(), bse = nlohmann::json::object();
+    for (size_t k = 0; k < b.intervals.size(); ++k) {
+      bi[fit.estimated[k]] = {b.intervals[k].first, b.intervals[k].second};
+      bse[fit.estimated[k]] = finite_or_null(b.standard_errors[k]);
+    }
+    out["bootstrap_interval"] = bi;
+    out["bootstrap_standard_errors"] = bse;
+    out["bootstrap"] = {{"replicates", b.replicates},
+                        {"seed", b.seed},
+                        {"engine_evaluations", b.engine_evaluations},
+                        {"objective_evaluations", b.objective_evaluations},
+                        {"budget_exhausted", b.budget_exhausted},
+                        {"at_box_edge", b.at_box_edge},
+                        {"full_data_gain", b.full_data_gain},
+                        {"wall_seconds", b.wall_seconds},
+                        {"method", b.method}};
+  }
+  return out;
 }
 
 std::vector<double> ParametersFromEstimateFile(const std::string& path,

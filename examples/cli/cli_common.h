@@ -32,7 +32,8 @@ std::map<std::string, double> ParseValues(const std::string& list);
 void Progress(const std::string& what, size_t done, size_t total);
 void ProgressDone();
 
-// A FitResult as the JSON object `glimpse estimate --json` prints.
+// A FitResult as the JSON object `glimpse estimate --json` prints; "bootstrap_interval",
+// "bootstrap_standard_errors" and "bootstrap" appear only when the fit ran one.
 nlohmann::json FitToJson(const FitResult& fit, size_t trajectories);
 
 // Parameter vector for `model` from an estimate file's "estimate" object, filling the

@@ -1,4 +1,5 @@
 // glimpse estimate: fits observation parameters to a dataset folder.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <cstdio>
@@ -14,7 +15,8 @@ void AddEstimateCommand(CLI::App& app) {
   struct Args {
     std::string data, estimator = "cem", params = "r_obs,theta_obs", out, bounds, start;
     uint64_t seed = 1;
-    int max_evaluations = 2000, threads = 0;
+    uint64_t bootstrap_seed = 1;
+    int max_evaluations = 2000, threads = 0, bootstrap = 0;
     bool json = false, force = false;
   };
   auto args = std::make_shared<Args>();
@@ -30,6 +32,11 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_option("--seed", args->seed, "estimator seed (default 1)");
   cmd->add_option("--max-evaluations", args->max_evaluations, "objective budget (default 2000)");
   cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_option("--bootstrap", args->bootstrap,
+                  "also give 95% percentile intervals from this many bootstrap replicates "
+                  "over trajectories (>= 2; default 0: none)");
+  cmd->add_option("--bootstrap-seed", args->bootstrap_seed,
+                  "seed of the bootstrap's resampling (default 1)");
   cmd->add_option("--out", args->out, "also write the JSON result to this file");
   cmd->add_flag("--force", args->force, "replace an existing --out file");
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
@@ -49,6 +56,9 @@ void AddEstimateCommand(CLI::App& app) {
                    it, evals, best);
     };
     options.likelihood.threads = args->threads;
+    options.bootstrap = args->bootstrap != 0;
+    options.bootstrap_options.replicates = args->bootstrap;
+    options.bootstrap_options.seed = args->bootstrap_seed;
     MakeEstimator(options.estimator);  // unknown names fail before the engine is built
     const FitResult fit = FitObservationModel(data, PaperAgentModel(), options);
     const nlohmann::json j = FitToJson(fit, data->trajectories.size());
@@ -57,8 +67,14 @@ void AddEstimateCommand(CLI::App& app) {
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }
+    // The bootstrap column only when it was asked for: the default table is unchanged.
+    const bool boot = !fit.bootstrap.intervals.empty();
+    auto intervals = [boot](std::string profile, const std::string& bootstrap) {
+      if (boot) profile.resize(std::max<size_t>(profile.size() + 2, 40), ' ');
+      return boot ? profile + bootstrap : profile;
+    };
     std::printf("%-10s %14s %14s %12s   %s\n", "parameter", "truth", "estimate", "error",
-                "95% interval");
+                intervals("95% interval", "bootstrap 95% interval (se)").c_str());
     for (size_t k = 0; k < fit.estimated.size(); ++k) {
       const std::string& name = fit.estimated[k];
       const double e = j["estimate"][name].get<double>();
@@ -67,13 +83,20 @@ void AddEstimateCommand(CLI::App& app) {
       if (k < fit.estimate.intervals.size())
         std::snprintf(interval, sizeof interval, "[%.8g, %.8g]", fit.estimate.intervals[k].first,
                       fit.estimate.intervals[k].second);
+      char bootstrap[128] = "";
+      if (boot)
+        std::snprintf(bootstrap, sizeof bootstrap, "[%.8g, %.8g] (%.3g)",
+                      fit.bootstrap.intervals[k].first, fit.bootstrap.intervals[k].second,
+                      fit.bootstrap.standard_errors[k]);
+      const std::string columns = intervals(interval, bootstrap);
       if (t != fit.truth.end())
         std::printf("%-10s %14.6f %14.6f %+11.4f%%   %s\n", name.c_str(), t->second, e,
-                    100.0 * (e - t->second) / t->second, interval);
+                    100.0 * (e - t->second) / t->second, columns.c_str());
       else
-        std::printf("%-10s %14s %14.6f %12s   %s\n", name.c_str(), "-", e, "-", interval);
+        std::printf("%-10s %14s %14.6f %12s   %s\n", name.c_str(), "-", e, "-", columns.c_str());
     }
     std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
+    if (boot) std::printf("%s\n", fit.bootstrap.BriefReport().c_str());
   });
 }
 
