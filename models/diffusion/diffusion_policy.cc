@@ -5,7 +5,8 @@
 namespace glimpse {
 namespace {
 
-DiffusionModel Validated(DiffusionModel model) {
+DiffusionModel Validated(DiffusionModel model, int executed_actions) {
+  if (executed_actions != 0) model.policy.executed_actions = executed_actions;
   std::string why;
   if (!model.IsValid(&why)) throw std::invalid_argument("diffusion model: " + why);
   if (model.policy.diffusion_steps != UnetForward::kNumTrainSteps)
@@ -18,8 +19,10 @@ DiffusionModel Validated(DiffusionModel model) {
 
 }  // namespace
 
-DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sampler)
-    : model_(std::make_shared<const DiffusionModel>(Validated(std::move(model)))),
+DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sampler,
+                                 int executed_actions)
+    : model_(std::make_shared<const DiffusionModel>(
+          Validated(std::move(model), executed_actions))),
       schedule_(model_->policy.diffusion_steps),
       plan_(PlanFromName(schedule_, sampler.empty() ? model_->policy.sampler : sampler)),
       net_(model_->unet, model_->weights),

@@ -27,9 +27,12 @@ namespace glimpse {
 
 class DiffusionPolicy {
  public:
-  // `sampler` empty: the model's default. Throws std::invalid_argument on an invalid
-  // model or an unknown sampler.
-  explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "");
+  // `sampler` empty: the model's default; `executed_actions` 0: the model's (replanning
+  // more often reacts sooner to newly detected obstacles, at more decisions per
+  // roll-out). Throws std::invalid_argument on an invalid model, an unknown sampler
+  // or executed_actions outside [0, horizon].
+  explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "",
+                           int executed_actions = 0);
 
   const DiffusionModel& model() const { return *model_; }
   const std::vector<SamplerStep>& plan() const { return plan_; }

@@ -293,6 +293,8 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --sampler fast"),
                      "sampler 'fast'");
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --r-obs -3"), "r_obs");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --executed-actions 99"),
+                     "executed_actions = 99");
 }
 
 TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
@@ -310,6 +312,36 @@ TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
   ExpectOneLineError(Glimpse("train-policy --data " + empty.string() + " --out " + model.string()),
                      "trajectory 0 has 1 states");
   EXPECT_FALSE(fs::exists(model));
+}
+
+TEST_F(CliTest, EstimateBootstrapGivesIntervalsAroundTheEstimate) {
+  const std::string args = "estimate --data " + Data().string() +
+                           " --estimator cem+profile --params r_obs,theta_obs,p_obs "
+                           "--max-evaluations 400 --threads 1 --bootstrap 20 --json";
+  const CommandResult r = Glimpse(args);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* name : {"r_obs", "theta_obs", "p_obs"}) {
+    const auto& interval = j["bootstrap_interval"][name];
+    ASSERT_EQ(interval.size(), 2u) << name;
+    EXPECT_LE(interval[0].get<double>(), j["estimate"][name].get<double>()) << name;
+    EXPECT_GE(interval[1].get<double>(), j["estimate"][name].get<double>()) << name;
+    EXPECT_GE(j["bootstrap_standard_errors"][name].get<double>(), 0.0) << name;
+  }
+  EXPECT_EQ(j["bootstrap"]["replicates"], 20);
+  EXPECT_EQ(j["bootstrap"]["seed"], 1);
+  // The same seed gives the same intervals on two threads.
+  const CommandResult two = Glimpse(args.substr(0, args.find(" --threads")) +
+                                    " --threads 2 --bootstrap 20 --json");
+  ASSERT_EQ(two.status, 0) << two.err;
+  EXPECT_EQ(nlohmann::json::parse(two.out)["bootstrap_interval"], j["bootstrap_interval"]);
+  // Without --bootstrap the output has no bootstrap fields; a bad count is named.
+  const CommandResult plain = Glimpse("estimate --data " + Data().string() +
+                                      " --max-evaluations 200 --threads 1 --json");
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("bootstrap_interval"));
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --bootstrap 1"),
+                     "replicates = 1");
 }
 
 }  // namespace
