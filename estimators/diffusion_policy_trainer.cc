@@ -171,7 +171,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   double window_loss = 0.0;
   int window_count = 0;
   Summary s;
-  s.initial_validation_loss = validate();
+  if (!o.resume) s.initial_validation_loss = validate();  // a resumed run reads it back
   if (o.resume) {
     if (!std::filesystem::exists(o.checkpoint_path))
       throw std::runtime_error(o.checkpoint_path + ": no checkpoint to resume from");
