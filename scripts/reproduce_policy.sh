@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the paper's imitation figures with the command line: simulate paper-policy
 # (500 trajectories, seed 1), train the diffusion policy on it (unless MODEL exists),
-# then roll it out on 100 new layouts (seed 1000) with the training observation model
+# then roll it out on 100 new layouts (seed 1000), replanning after every action, with
+# the training observation model
 # and with the three observation models of the paper's modularity table, each next to
 # the reference policy on the same layouts. Prints a Markdown table on stdout.
 #
@@ -28,7 +29,7 @@ for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77";
   set -- $setting
   out="$work/rollout_$1_$2.json"
   "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
-    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --json >"$out" 2>/dev/null
+    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>/dev/null
   python3 - "$out" "$1" "$2" "$3" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1])); r = j["reference"]
