@@ -17,17 +17,6 @@ namespace {
 using ::testing::HasSubstr;
 constexpr double kAgreement = 1e-4;  // max |torch - eigen|, float32 both
 
-UnetConfig Small() {
-  UnetConfig c;
-  c.horizon = 8;
-  c.down_dims = {8, 16};
-  c.groups = 4;
-  c.kernel_size = 3;
-  c.step_embed_dim = 8;
-  c.cond_dim = 5;
-  return c;
-}
-
 UnetConfig Default() {
   UnetConfig c;
   c.cond_dim = 48;
@@ -62,7 +51,7 @@ void ExpectAgreement(const UnetConfig& config, uint32_t seed) {
 }
 
 TEST(UnetModuleTest, ParameterNamesAreTheModelFilesContract) {
-  for (const UnetConfig& config : {Small(), Default()}) {
+  for (const UnetConfig& config : {SmallUnetConfig(), Default()}) {
     UnetModule net(config);
     std::set<std::string> torch_names, header_names;
     for (const auto& p : net->named_parameters()) torch_names.insert(p.key());
@@ -71,19 +60,19 @@ TEST(UnetModuleTest, ParameterNamesAreTheModelFilesContract) {
   }
 }
 
-TEST(UnetModuleTest, EigenForwardMatchesLibTorchSmall) { ExpectAgreement(Small(), 3); }
+TEST(UnetModuleTest, EigenForwardMatchesLibTorchSmall) { ExpectAgreement(SmallUnetConfig(), 3); }
 TEST(UnetModuleTest, EigenForwardMatchesLibTorchDefault) { ExpectAgreement(Default(), 4); }
 
 TEST(UnetModuleTest, ExportImportRoundTrip) {
-  UnetModule a(Small()), b(Small());
+  UnetModule a(SmallUnetConfig()), b(SmallUnetConfig());
   ImportWeights(ExportWeights(*a), *b);
   const TensorMap wa = ExportWeights(*a), wb = ExportWeights(*b);
   for (const auto& [name, t] : wa) EXPECT_EQ(wb.at(name).values, t.values) << name;
 }
 
 TEST(UnetModuleTest, ImportRefusesMissingAndMisshapenWeights) {
-  UnetModule net(Small());
-  TensorMap w = RandomUnetWeights(Small(), 1, 1.0f);
+  UnetModule net(SmallUnetConfig());
+  TensorMap w = RandomUnetWeights(SmallUnetConfig(), 1, 1.0f);
   TensorMap missing = w;
   missing.erase("mid.0.film.weight");
   try {

@@ -20,11 +20,7 @@ using ::testing::HasSubstr;
 DiffusionModel SmallModel() {
   DiffusionModel m;
   m.observation.max_obstacles = 1;
-  m.unet.horizon = 8;
-  m.unet.down_dims = {8, 16};
-  m.unet.groups = 4;
-  m.unet.kernel_size = 3;
-  m.unet.step_embed_dim = 8;
+  m.unet = SmallUnetConfig();
   m.unet.cond_dim = m.observation.cond_dim();
   m.normalizer = ActionNormalizer({-1, -2, -0.1}, {1, 2, 0.1});
   m.policy.executed_actions = 4;

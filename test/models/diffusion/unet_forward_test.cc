@@ -183,18 +183,6 @@ std::vector<float> RandomVector(int n, std::mt19937& rng, float scale) {
   return v;
 }
 
-UnetConfig SmallConfig() {
-  UnetConfig c;
-  c.action_dim = 3;
-  c.horizon = 8;
-  c.down_dims = {8, 16};
-  c.groups = 4;
-  c.kernel_size = 3;
-  c.step_embed_dim = 8;
-  c.cond_dim = 5;
-  return c;
-}
-
 // Max |eps - reference| / max(1, max |reference|) over a few steps and inputs.
 double ForwardError(const UnetConfig& config, uint32_t seed) {
   const TensorMap weights = RandomUnetWeights(config, seed, 1.0f);
@@ -309,14 +297,14 @@ TEST(UnetForwardTest, UpsampleWithKnownKernel) {
 }
 
 TEST(UnetForwardTest, MatchesReferenceOnSmallConfig) {
-  EXPECT_LT(ForwardError(SmallConfig(), 11), kForwardTolerance);
+  EXPECT_LT(ForwardError(SmallUnetConfig(), 11), kForwardTolerance);
 }
 
 TEST(UnetForwardTest, MatchesReferenceOnOtherShapes) {
-  UnetConfig one_level = SmallConfig();  // no downsample, no up path
+  UnetConfig one_level = SmallUnetConfig();  // no downsample, no up path
   one_level.down_dims = {8};
   EXPECT_LT(ForwardError(one_level, 12), kForwardTolerance);
-  UnetConfig three_levels = SmallConfig();  // kernel 5 on length 2, no observation
+  UnetConfig three_levels = SmallUnetConfig();  // kernel 5 on length 2, no observation
   three_levels.down_dims = {8, 12, 16};
   three_levels.kernel_size = 5;
   three_levels.cond_dim = 0;
@@ -331,7 +319,7 @@ TEST(UnetForwardTest, MatchesReferenceOnDefaultConfig) {
 }
 
 TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
-  const UnetConfig config = SmallConfig();
+  const UnetConfig config = SmallUnetConfig();
   UnetForward net(config, RandomUnetWeights(config, 3, 1.0f));
   std::mt19937 rng(4);
   const std::vector<float> obs1 = RandomVector(5, rng, 1.0f),
@@ -352,7 +340,7 @@ TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
 }
 
 TEST(UnetForwardTest, EveryMissingParameterIsNamed) {
-  const UnetConfig config = SmallConfig();
+  const UnetConfig config = SmallUnetConfig();
   const TensorMap weights = RandomUnetWeights(config, 5, 1.0f);
   for (const UnetParameter& p : UnetParameters(config)) {
     TensorMap missing = weights;
@@ -367,7 +355,7 @@ TEST(UnetForwardTest, EveryMissingParameterIsNamed) {
 }
 
 TEST(UnetForwardTest, WrongShapeIsNamedWithBothShapes) {
-  const UnetConfig config = SmallConfig();
+  const UnetConfig config = SmallUnetConfig();
   TensorMap weights = RandomUnetWeights(config, 6, 1.0f);
   weights["up.0.res.0.conv0.weight"].shape = {8, 32, 1};  // same count, wrong layout
   try {
@@ -380,7 +368,7 @@ TEST(UnetForwardTest, WrongShapeIsNamedWithBothShapes) {
 }
 
 TEST(UnetForwardTest, MisuseThrows) {
-  const UnetConfig config = SmallConfig();
+  const UnetConfig config = SmallUnetConfig();
   const TensorMap weights = RandomUnetWeights(config, 7, 1.0f);
   UnetForward net(config, weights);
   std::vector<float> x(24), eps(24);

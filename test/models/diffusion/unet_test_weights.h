@@ -22,6 +22,19 @@
 
 namespace glimpse {
 
+// A two-level network small enough for slow reference implementations.
+inline UnetConfig SmallUnetConfig() {
+  UnetConfig c;
+  c.action_dim = 3;
+  c.horizon = 8;
+  c.down_dims = {8, 16};
+  c.groups = 4;
+  c.kernel_size = 3;
+  c.step_embed_dim = 8;
+  c.cond_dim = 5;
+  return c;
+}
+
 struct UnetParameter {
   std::string name;
   std::vector<int64_t> shape;
