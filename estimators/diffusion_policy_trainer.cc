@@ -10,19 +10,13 @@
 #include <stdexcept>
 #include <thread>
 
+#include "inference/random_stream.h"
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/torch/unet_module.h"
 
 namespace glimpse {
 namespace {
 
-// SplitMix64: the batch of step k is drawn from a generator seeded Mix(seed ^ Mix(k)).
-uint64_t Mix(uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 constexpr uint64_t kValidationStream = 0x76616c6964ull;  // "valid"
 
@@ -137,7 +131,8 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   const torch::Tensor sqrt_abar = torch::tensor(sa), sqrt_one_minus = torch::tensor(sb);
 
   // Fixed validation draws: the same samples, steps and noise at every validation.
-  at::Generator vgen = at::detail::createCPUGenerator(Mix(o.seed ^ kValidationStream));
+  at::Generator vgen =
+      at::detail::createCPUGenerator(RandomStream::Mix(o.seed ^ kValidationStream));
   const int64_t nv = std::min<int64_t>(o.validation_samples, val.actions.size(0));
   const torch::Tensor v_idx = torch::randperm(val.actions.size(0), vgen, torch::kLong).slice(0, 0, nv);
   const torch::Tensor v_x0 = val.actions.index_select(0, v_idx);
@@ -226,7 +221,9 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   for (int step = start; step < o.steps; ++step) {
     for (auto& group : optimizer.param_groups())
       static_cast<torch::optim::AdamWOptions&>(group.options()).lr(LearningRate(o, step));
-    at::Generator gen = at::detail::createCPUGenerator(Mix(o.seed ^ Mix(step + 1)));
+    // The batch of step k comes from a generator seeded by (seed, k) alone.
+    at::Generator gen =
+        at::detail::createCPUGenerator(RandomStream::Mix(o.seed ^ RandomStream::Mix(step + 1)));
     const torch::Tensor idx = torch::randint(train.actions.size(0), {o.batch_size}, gen, torch::kLong);
     const torch::Tensor t = torch::randint(schedule.num_steps(), {o.batch_size}, gen, torch::kLong);
     const torch::Tensor x0 = train.actions.index_select(0, idx);

@@ -15,16 +15,11 @@
 namespace glimpse {
 namespace {
 
-// Box-Muller pairs from addressed uniforms: normals[i] for i < out.size().
+// The decision's standard normals, four per address.
 void FillNormals(const RandomStream& stream, uint32_t trajectory, uint32_t decision,
                  std::span<float> out) {
   for (size_t i = 0; i < out.size(); i += 4) {
-    const auto u = stream.Uniforms(trajectory, decision, static_cast<uint32_t>(i / 4));
-    const double r0 = std::sqrt(-2.0 * std::log(u[0])), r1 = std::sqrt(-2.0 * std::log(u[2]));
-    const double z[4] = {r0 * std::cos(2 * std::numbers::pi * u[1]),
-                         r0 * std::sin(2 * std::numbers::pi * u[1]),
-                         r1 * std::cos(2 * std::numbers::pi * u[3]),
-                         r1 * std::sin(2 * std::numbers::pi * u[3])};
+    const auto z = stream.Normals(trajectory, decision, static_cast<uint32_t>(i / 4));
     for (size_t j = 0; j < 4 && i + j < out.size(); ++j) out[i + j] = static_cast<float>(z[j]);
   }
 }

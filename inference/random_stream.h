@@ -15,6 +15,8 @@
 #include <Random123/philox.h>
 
 #include <array>
+#include <cmath>
+#include <numbers>
 #include <cstdint>
 
 namespace glimpse {
@@ -49,8 +51,18 @@ class RandomStream {
     return Uniforms(trajectory, step, index, lane)[0];
   }
 
- private:
-  // SplitMix64's finaliser: distinct (seed, purpose) pairs give unrelated keys.
+  // Four independent standard normals for one address: Box-Muller on the uniform pairs
+  // (u0, u1) and (u2, u3).
+  std::array<double, 4> Normals(uint32_t trajectory, uint32_t step, uint32_t index,
+                                uint32_t lane = 0) const {
+    const auto u = Uniforms(trajectory, step, index, lane);
+    const double r0 = std::sqrt(-2.0 * std::log(u[0])), r1 = std::sqrt(-2.0 * std::log(u[2]));
+    const double a0 = 2.0 * std::numbers::pi * u[1], a1 = 2.0 * std::numbers::pi * u[3];
+    return {r0 * std::cos(a0), r0 * std::sin(a0), r1 * std::cos(a1), r1 * std::sin(a1)};
+  }
+
+  // SplitMix64's finaliser: distinct inputs give unrelated 64-bit outputs. Also what
+  // seeds generators that are not counter-based (LibTorch's) from (seed, address).
   static uint64_t Mix(uint64_t z) {
     z += 0x9E3779B97F4A7C15ull;
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -58,6 +70,7 @@ class RandomStream {
     return z ^ (z >> 31);
   }
 
+ private:
   static constexpr double kTwoToMinus32 = 1.0 / 4294967296.0;
   r123::Philox4x32::key_type key_;
 };
