@@ -253,12 +253,16 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   ASSERT_EQ(roll.status, 0) << roll.err;
   const auto k = nlohmann::json::parse(roll.out);
   for (const char* field : {"goal_rate", "collision_rate", "proximity_rate"}) {
-    EXPECT_GE(k[field].get<double>(), 0.0) << field;
-    EXPECT_LE(k[field].get<double>(), 1.0) << field;
+    for (const auto& rates : {k, k["reference"]}) {
+      EXPECT_GE(rates[field].get<double>(), 0.0) << field;
+      EXPECT_LE(rates[field].get<double>(), 1.0) << field;
+    }
   }
+  // The reference policy reaches the goal on at least one of these two layouts.
+  EXPECT_GT(k["reference"]["goal_rate"].get<double>(), 0.0);
+  EXPECT_EQ(k["frechet_normalized"]["per_trajectory"].size(), 2u);
   EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
   EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
-  EXPECT_EQ(k["reference"]["goal_rate"].get<double>() >= 0.0, true);
   // The same seed gives the same roll-outs on one and two threads.
   const CommandResult two = Glimpse("rollout --model " + model.string() +
                                     " --trajectories 2 --threads 2 --seed 3 --json");
