@@ -11,6 +11,7 @@ add_library(glimpse_models
   scenario.cc
   unicycle.cc
   agent_model.cc
+  diffusion/packed_gemm.cc
   diffusion/unet_forward.cc
   diffusion/action_normalizer.cc
   diffusion/diffusion_model_file.cc

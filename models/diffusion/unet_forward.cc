@@ -25,47 +25,6 @@ constexpr float kSoftplusThreshold = 20.0f;  // PyTorch's softplus returns x abo
 typedef float V8 __attribute__((vector_size(32), aligned(4)));
 typedef int32_t I8 __attribute__((vector_size(32), aligned(4)));
 
-// Rows [0, rows <= R) of y against one panel of 16 outputs, of which `width` are real,
-// in R x 16 / kLanes accumulators: 8 both for AVX2 (kLanes 8, R 4) and SSE (4, 2).
-// Missing rows repeat the last one, so the loop is the same straight-line code.
-template <int kLanes, int R>
-[[gnu::always_inline]] inline void Tile(const float* w, const float* bias, int depth,
-                                        const float* x, int ldx, int rows, float* y,
-                                        int ldy, int width, bool accumulate) {
-  // Declared here, not passed as a template argument, which would drop the alignment.
-  typedef float V __attribute__((vector_size(4 * kLanes), aligned(4)));
-  constexpr int kVectors = 16 / kLanes;
-  const float* xr[R];
-  V acc[R][kVectors];
-  for (int r = 0; r < R; ++r) {
-    xr[r] = x + std::min(r, rows - 1) * ldx;
-    for (int v = 0; v < kVectors; ++v)
-      acc[r][v] = *reinterpret_cast<const V*>(bias + v * kLanes);
-  }
-  for (int kk = 0; kk < depth; ++kk) {
-    const V* wk = reinterpret_cast<const V*>(w + kk * 16);
-    for (int r = 0; r < R; ++r)
-      for (int v = 0; v < kVectors; ++v) acc[r][v] += xr[r][kk] * wk[v];
-  }
-  for (int r = 0; r < rows; ++r) {
-    float out[16], *row = y + r * ldy;
-    for (int v = 0; v < kVectors; ++v)
-      *reinterpret_cast<V*>(out + v * kLanes) = acc[r][v];
-    for (int o = 0; o < width; ++o) row[o] = (accumulate ? row[o] : 0.0f) + out[o];
-  }
-}
-
-template <int kLanes, int R>
-[[gnu::always_inline]] inline void Gemm(const PackedGemm& g, const float* x, int ldx,
-                                        int rows, float* y, int ldy, bool accumulate) {
-  for (int p = 0; p * 16 < g.out; ++p)
-    for (int l = 0; l < rows; l += R)
-      Tile<kLanes, R>(g.panels.data() + size_t(p) * g.depth * 16, g.bias.data() + p * 16,
-                      g.depth, x + l * ldx, ldx, std::min(R, rows - l),
-                      y + l * ldy + p * 16, ldy, std::min(16, g.out - p * 16),
-                      accumulate);
-}
-
 // Mish of x[0, 8) in place. e^x as Cephes' expf: 2^n e^r with |r| <= ln2 / 2, n rounded
 // by the 1.5 * 2^23 trick; x is clamped to [-87, 20], so 2^n stays a normal float.
 [[gnu::always_inline]] inline void Mish8(float* x) {
@@ -96,61 +55,16 @@ template <int kLanes, int R>
 }
 
 #if defined(__x86_64__)
-__attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& g, const float* x,
-                                                  int ldx, int rows, float* y, int ldy,
-                                                  bool accumulate) {
-  Gemm<8, 4>(g, x, ldx, rows, y, ldy, accumulate);
-}
 __attribute__((target("avx2,fma"))) void MishAvx2(float* x, size_t size) {
   MishAll(x, size);
 }
-bool HasAvx2() {  // once; the answer is fixed for the process
-  static const bool has = (__builtin_cpu_init(), __builtin_cpu_supports("avx2") &&
-                                                     __builtin_cpu_supports("fma"));
-  return has;
-}
 #endif
-
-// W[o, kk] = weight(o, kk), packed.
-template <typename F>
-PackedGemm Pack(int out, int depth, std::span<const float> b, F weight) {
-  const size_t panels = (out + 15) / 16;
-  PackedGemm g{out, depth, std::vector<float>(panels * depth * 16),
-               std::vector<float>(panels * 16)};
-  std::copy(b.begin(), b.end(), g.bias.begin());
-  for (int o = 0; o < out; ++o)
-    for (int kk = 0; kk < depth; ++kk)
-      g.panels[(size_t(o / 16) * depth + kk) * 16 + o % 16] = weight(o, kk);
-  return g;
-}
 
 }  // namespace
 
-void PackedGemm::Apply(const float* x, int ldx, int rows, float* y, int ldy,
-                       bool accumulate) const {
-#if defined(__x86_64__)
-  if (HasAvx2()) return GemmAvx2(*this, x, ldx, rows, y, ldy, accumulate);
-#endif
-  Gemm<4, 2>(*this, x, ldx, rows, y, ldy, accumulate);
-}
-
-PackedGemm PackConv1d(std::span<const float> w, std::span<const float> b, int in, int k) {
-  return Pack(static_cast<int>(b.size()), in * k, b,
-              [&](int o, int kk) { return w[(size_t(o) * in + kk % in) * k + kk / in]; });
-}
-
-PackedGemm PackUpsample(std::span<const float> w, std::span<const float> b, int in,
-                        int out, int phase) {
-  // Taps on the window's rows 0 and 1: phase 0 (even outputs) 3, 1; phase 1: 2, 0.
-  const int taps[2][2] = {{3, 1}, {2, 0}};
-  return Pack(out, 2 * in, b, [&](int o, int kk) {
-    return w[(size_t(kk % in) * out + o) * 4 + taps[phase][kk / in]];
-  });
-}
-
 void Mish(std::span<float> x) {
 #if defined(__x86_64__)
-  if (HasAvx2()) return MishAvx2(x.data(), x.size());
+  if (CpuHasAvx2Fma()) return MishAvx2(x.data(), x.size());
 #endif
   MishAll(x.data(), x.size());
 }
@@ -282,16 +196,13 @@ struct UnetForward::Impl {
   std::shared_ptr<const internal::Network> net;
   std::vector<Eigen::VectorXf> film_obs;  // per block: W_o Mish(obs), [2 out]
   bool condition_set = false;
-  // Signals [length, channels] start `margin` floats into their buffer: zero rows in
-  // front stand for the left padding, and ZeroTail writes those on the right.
+  // Signals [length, channels] start `margin` floats into their buffer, so that a
+  // window's start pointer (x - pad channels) stays inside it; padding is never read.
   size_t margin = 0;
   std::vector<float> a, b, h, cat, film, mish_obs;
   std::vector<std::vector<float>> skips;
 
   static float* D(std::vector<float>& v, size_t margin) { return v.data() + margin; }
-  static void ZeroTail(float* x, int length, int channels, int rows) {
-    std::fill_n(x + size_t(length) * channels, size_t(rows) * channels, 0.0f);
-  }
 
   // out [length, block.out] = ResidualBlock(x [length, block.in]); uses h and film.
   void RunBlock(int index, int t, float* x, int length, float* out) {
@@ -300,8 +211,7 @@ struct UnetForward::Impl {
     const int groups = net->config.groups;
     const size_t n = size_t(b) * length;
     float* hidden = D(h, margin);
-    ZeroTail(x, length, in, pad);
-    block.conv0.Apply(x - pad * in, in, length, hidden, b);
+    block.conv0.ApplyWindow(x, {in, 1, pad, length}, length, hidden, b);
     internal::GroupNorm(groups, length, block.norm0.gamma, block.norm0.beta, {hidden, n});
     internal::Mish({hidden, n});
     const float* step = block.film_step.row(t).data();
@@ -310,8 +220,7 @@ struct UnetForward::Impl {
     for (int l = 0; l < length; ++l)
       for (int c = 0; c < b; ++c)
         hidden[l * b + c] = hidden[l * b + c] * film[c] + film[b + c];
-    ZeroTail(hidden, length, b, pad);
-    block.conv1.Apply(hidden - pad * b, b, length, out, b);
+    block.conv1.ApplyWindow(hidden, {b, 1, pad, length}, length, out, b);
     internal::GroupNorm(groups, length, block.norm1.gamma, block.norm1.beta, {out, n});
     internal::Mish({out, n});
     if (in != b) {
@@ -437,7 +346,7 @@ void UnetForward::PredictNoise(int t, std::span<const float> x, std::span<float>
     m.RunBlock(index++, t, cur, length, next);
     m.RunBlock(index++, t, next, length, skip);
     if (i < levels - 1) {  // window of output l: rows 2l - 1 .. 2l + 1
-      net.downsample[i].Apply(skip - d[i], 2 * d[i], length / 2, cur, d[i]);
+      net.downsample[i].ApplyWindow(skip, {d[i], 2, 1, length}, length / 2, cur, d[i]);
       length /= 2;
     }
   }
@@ -453,16 +362,15 @@ void UnetForward::PredictNoise(int t, std::span<const float> x, std::span<float>
     }
     m.RunBlock(index++, t, cat, length, next);
     m.RunBlock(index++, t, next, length, cur);
-    Impl::ZeroTail(cur, length, d[i], 1);
-    net.upsample[2 * ind].Apply(cur - d[i], d[i], length, next, 2 * d[i]);
-    net.upsample[2 * ind + 1].Apply(cur, d[i], length, next + d[i], 2 * d[i]);
+    net.upsample[2 * ind].ApplyWindow(cur, {d[i], 1, 1, length}, length, next, 2 * d[i]);
+    net.upsample[2 * ind + 1].ApplyWindow(cur, {d[i], 1, 0, length}, length, next + d[i],
+                                          2 * d[i]);
     std::swap(cur, next);
     length *= 2;
   }
   const int pad = config.kernel_size / 2;
   const std::span<float> features(next, size_t(d[0]) * horizon);
-  Impl::ZeroTail(cur, horizon, d[0], pad);
-  net.final_conv.Apply(cur - pad * d[0], d[0], horizon, next, d[0]);
+  net.final_conv.ApplyWindow(cur, {d[0], 1, pad, horizon}, horizon, next, d[0]);
   internal::GroupNorm(config.groups, horizon, net.final_norm.gamma, net.final_norm.beta,
                       features);
   internal::Mish(features);

@@ -7,7 +7,7 @@
 // im2col matrix of a convolution, row l = [x[s l - k/2], ..., x[s l + k/2]], is the
 // buffer itself read with row stride s * channels, so each layer is one GEMM against
 // its weight reshaped at construction to [out, k * in] and packed in panels of 16
-// outputs (internal::PackedGemm; AVX2/FMA where the CPU has it).
+// outputs (packed_gemm.h, which also skips the taps that fall on zero padding).
 //
 // The conditioning c = [s(t), obs] enters every residual block only through its FiLM
 // layer film = W Mish(c) + b, linear in Mish(c) = [Mish(s(t)), Mish(obs)]: the step
@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "models/diffusion/float_tensor.h"
+#include "models/diffusion/packed_gemm.h"
 #include "models/diffusion/unet_config.h"
 
 namespace glimpse {
@@ -84,31 +85,6 @@ void SinusoidalEmbedding(int t, std::span<float> out);
 // beta[c].
 void GroupNorm(int groups, int length, std::span<const float> gamma,
                std::span<const float> beta, std::span<float> x);
-
-// y = x W^T + b for a weight W [out, depth], stored in panels of 16 outputs.
-struct PackedGemm {
-  static constexpr int kPanel = 16;
-  int out = 0;
-  int depth = 0;
-  std::vector<float> panels;  // [panel][kk][16]: W[16 panel + o, kk], zero past out
-  std::vector<float> bias;    // [16 panels], zero past out
-
-  // y[l ldy + o] = b[o] + sum_kk x[l ldx + kk] W[o, kk] for l < rows, o < out; with
-  // accumulate, adds that to y instead. x rows may overlap (ldx < depth).
-  void Apply(const float* x, int ldx, int rows, float* y, int ldy,
-             bool accumulate = false) const;
-};
-
-// Conv1d weight w [out, in, k] as W[o, j in + i] = w[o, i, j]: then output l of a
-// convolution with stride s and zero padding k/2 is row l of the GEMM over x [L, in]
-// read from x - (k/2) in with ldx = s in (rows outside [0, L) must read as zeros).
-PackedGemm PackConv1d(std::span<const float> w, std::span<const float> b, int in, int k);
-
-// One phase of ConvTranspose1d(in, out, 4, stride 2, padding 1), weight w [in, out, 4]:
-// y[2p] = b + w_3 x[p - 1] + w_1 x[p] (phase 0, window from row p - 1) and
-// y[2p + 1] = b + w_2 x[p] + w_0 x[p + 1] (phase 1, window from row p), w_j = w[:, :, j].
-PackedGemm PackUpsample(std::span<const float> w, std::span<const float> b, int in,
-                        int out, int phase);
 
 }  // namespace internal
 }  // namespace glimpse

@@ -250,52 +250,6 @@ TEST(UnetForwardTest, GroupNormOfKnownVector) {
   for (int i = 0; i < 8; ++i) EXPECT_NEAR(x[i], want[i], kLayerTolerance) << i;
 }
 
-TEST(UnetForwardTest, ConvWithKnownKernel) {
-  // One channel, kernel [1, 2, 3], bias 0.5, x = [1, 2, 3, 4] between zero padding:
-  // y[l] = 0.5 + x[l - 1] + 2 x[l] + 3 x[l + 1].
-  const internal::PackedGemm conv =
-      internal::PackConv1d({{1.0f, 2.0f, 3.0f}}, {{0.5f}}, 1, 3);
-  const std::vector<float> padded = {0, 1, 2, 3, 4, 0};
-  std::vector<float> y(4);
-  conv.Apply(padded.data(), 1, 4, y.data(), 1);
-  EXPECT_THAT(y, ::testing::ElementsAre(8.5f, 14.5f, 20.5f, 11.5f));
-  // Stride 2 (the downsample): y[l] = 0.5 + x[2l - 1] + 2 x[2l] + 3 x[2l + 1].
-  std::vector<float> down(2);
-  conv.Apply(padded.data(), 2, 2, down.data(), 1);
-  EXPECT_THAT(down, ::testing::ElementsAre(8.5f, 20.5f));
-  // Two channels in, two out, kernel 2 (w[o, i, j]), no padding: y[l, o] = b[o] +
-  // sum_{i,j} w[o, i, j] x[l + j, i]; x rows (1, 2), (10, 20), (100, 200).
-  const std::vector<float> w = {
-      1, 2, 3, 4,   // o = 0: w[0, 0, :] = (1, 2), w[0, 1, :] = (3, 4)
-      0, 1, 0, 0};  // o = 1: picks x[l + 1, 0]
-  const internal::PackedGemm mix = internal::PackConv1d(w, {{0.0f, 1.0f}}, 2, 2);
-  const std::vector<float> x2 = {1, 2, 10, 20, 100, 200};
-  std::vector<float> y2(4);
-  mix.Apply(x2.data(), 2, 2, y2.data(), 2);
-  // l = 0: 1*1 + 2*10 + 3*2 + 4*20 = 107; l = 1: 10 + 200 + 60 + 800 = 1070.
-  EXPECT_THAT(y2, ::testing::ElementsAre(107, 11, 1070, 101));
-  // accumulate adds to y, and out = 20 spans a padded second panel.
-  std::vector<float> wide_w(20 * 1 * 1), wide_b(20, 1.0f);
-  for (int o = 0; o < 20; ++o) wide_w[o] = o;
-  const internal::PackedGemm wide = internal::PackConv1d(wide_w, wide_b, 1, 1);
-  std::vector<float> acc(40, 100.0f);
-  const std::vector<float> x3 = {1, 2};
-  wide.Apply(x3.data(), 1, 2, acc.data(), 20, /*accumulate=*/true);
-  for (int l = 0; l < 2; ++l)
-    for (int o = 0; o < 20; ++o) EXPECT_EQ(acc[l * 20 + o], 100 + 1 + o * x3[l]);
-}
-
-TEST(UnetForwardTest, UpsampleWithKnownKernel) {
-  // W[0, 0, :] = [1, 2, 3, 4], x = [1, 10]; y[2 l + j - 1] += W[j] x[l]:
-  // y = [2, 3 + 10, 4 + 20, 30] + 0.5. Phase 0 gives the even outputs, reading rows
-  // p - 1 and p; phase 1 the odd ones, reading p and p + 1.
-  const std::vector<float> w = {1, 2, 3, 4}, b = {0.5f}, padded = {0, 1, 10, 0};
-  std::vector<float> y(4);
-  internal::PackUpsample(w, b, 1, 1, 0).Apply(padded.data(), 1, 2, y.data(), 2);
-  internal::PackUpsample(w, b, 1, 1, 1).Apply(padded.data() + 1, 1, 2, y.data() + 1, 2);
-  EXPECT_THAT(y, ::testing::ElementsAre(2.5f, 13.5f, 24.5f, 30.5f));
-}
-
 TEST(UnetForwardTest, MatchesReferenceOnSmallConfig) {
   EXPECT_LT(ForwardError(SmallUnetConfig(), 11), kForwardTolerance);
 }

@@ -1,0 +1,116 @@
+// Tests for models/diffusion/packed_gemm.h: convolutions and transposed convolutions with
+// hand-computed outputs, the padding of a window never read (NaN there would show), and
+// the tiled kernel against a plain triple loop on shapes that leave partial tiles.
+#include "models/diffusion/packed_gemm.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace glimpse::internal {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+// Float sums of up to a few hundred products of values in [-1, 1], against double.
+constexpr double kGemmTolerance = 1e-5;
+
+TEST(PackedGemmTest, ConvWithKnownKernel) {
+  // One channel, kernel [1, 2, 3], bias 0.5, x = [1, 2, 3, 4] with zero padding 1:
+  // y[l] = 0.5 + x[l - 1] + 2 x[l] + 3 x[l + 1]. The NaNs beside x stand where the
+  // padding is: a window that read them would return NaN.
+  const PackedGemm conv = PackConv1d({{1.0f, 2.0f, 3.0f}}, {{0.5f}}, 1, 3);
+  const std::vector<float> x = {kNaN, 1, 2, 3, 4, kNaN};
+  std::vector<float> y(4);
+  conv.ApplyWindow(x.data() + 1, {.channels = 1, .stride = 1, .pad = 1, .length = 4}, 4,
+                   y.data(), 1);
+  EXPECT_THAT(y, ::testing::ElementsAre(8.5f, 14.5f, 20.5f, 11.5f));
+  // Stride 2 (the downsample): y[l] = 0.5 + x[2l - 1] + 2 x[2l] + 3 x[2l + 1].
+  std::vector<float> down(2);
+  conv.ApplyWindow(x.data() + 1, {.channels = 1, .stride = 2, .pad = 1, .length = 4}, 2,
+                   down.data(), 1);
+  EXPECT_THAT(down, ::testing::ElementsAre(8.5f, 20.5f));
+  // Kernel 5 on length 2 (padding 2): every output has taps on both sides outside x.
+  const PackedGemm wide = PackConv1d({{1.0f, 2.0f, 3.0f, 4.0f, 5.0f}}, {{0.0f}}, 1, 5);
+  const std::vector<float> x2 = {kNaN, kNaN, 1, 10, kNaN, kNaN};
+  std::vector<float> y2(2);
+  wide.ApplyWindow(x2.data() + 2, {.channels = 1, .stride = 1, .pad = 2, .length = 2}, 2,
+                   y2.data(), 1);
+  EXPECT_THAT(y2, ::testing::ElementsAre(3 + 40, 2 + 30));  // taps 2, 3 | 1, 2
+}
+
+TEST(PackedGemmTest, ApplyWithChannelsAndPartialPanel) {
+  // Two channels in, two out, kernel 2 (w[o, i, j]), no padding: y[l, o] = b[o] +
+  // sum_{i,j} w[o, i, j] x[l + j, i]; x rows (1, 2), (10, 20), (100, 200).
+  const std::vector<float> w = {
+      1, 2, 3, 4,   // o = 0: w[0, 0, :] = (1, 2), w[0, 1, :] = (3, 4)
+      0, 1, 0, 0};  // o = 1: picks x[l + 1, 0]
+  const PackedGemm mix = PackConv1d(w, {{0.0f, 1.0f}}, 2, 2);
+  const std::vector<float> x = {1, 2, 10, 20, 100, 200};
+  std::vector<float> y(4);
+  mix.Apply(x.data(), 2, 2, y.data(), 2);
+  // l = 0: 1*1 + 2*10 + 3*2 + 4*20 = 107; l = 1: 10 + 200 + 60 + 800 = 1070.
+  EXPECT_THAT(y, ::testing::ElementsAre(107, 11, 1070, 101));
+  // accumulate adds to y, and out = 20 spans a padded second panel.
+  std::vector<float> wide_w(20), wide_b(20, 1.0f);
+  for (int o = 0; o < 20; ++o) wide_w[o] = o;
+  const PackedGemm wide = PackConv1d(wide_w, wide_b, 1, 1);
+  std::vector<float> acc(40, 100.0f);
+  const std::vector<float> x3 = {1, 2};
+  wide.Apply(x3.data(), 1, 2, acc.data(), 20, /*accumulate=*/true);
+  for (int l = 0; l < 2; ++l)
+    for (int o = 0; o < 20; ++o) EXPECT_EQ(acc[l * 20 + o], 100 + 1 + o * x3[l]);
+}
+
+TEST(PackedGemmTest, UpsampleWithKnownKernel) {
+  // W[0, 0, :] = [1, 2, 3, 4], x = [1, 10]; y[2 l + j - 1] += W[j] x[l]:
+  // y = [2, 3 + 10, 4 + 20, 30] + 0.5. Phase 0 gives the even outputs, reading rows
+  // p - 1 and p; phase 1 the odd ones, reading p and p + 1.
+  const std::vector<float> w = {1, 2, 3, 4}, b = {0.5f}, x = {kNaN, 1, 10, kNaN};
+  std::vector<float> y(4);
+  PackUpsample(w, b, 1, 1, 0).ApplyWindow(
+      x.data() + 1, {.channels = 1, .stride = 1, .pad = 1, .length = 2}, 2, y.data(), 2);
+  PackUpsample(w, b, 1, 1, 1).ApplyWindow(
+      x.data() + 1, {.channels = 1, .stride = 1, .pad = 0, .length = 2}, 2, y.data() + 1,
+      2);
+  EXPECT_THAT(y, ::testing::ElementsAre(2.5f, 13.5f, 24.5f, 30.5f));
+}
+
+TEST(PackedGemmTest, WindowMatchesPlainLoopsOnManyShapes) {
+  // Lengths that leave partial row tiles, outputs that leave partial panels, strides 1
+  // and 2, kernels 1 to 5: against y[l, o] = b[o] + sum over in-range taps.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int length : {1, 2, 3, 5, 7, 16})
+    for (int k : {1, 3, 5})
+      for (int stride : {1, 2})
+        for (int out : {3, 16, 21}) {
+          const int in = 3, pad = k / 2, rows = (length + stride - 1) / stride;
+          std::vector<float> w(size_t(out) * in * k), b(out), x(size_t(length) * in);
+          for (std::vector<float>* v : {&w, &b, &x})
+            for (float& e : *v) e = u(rng);
+          std::vector<float> y(size_t(rows) * out, kNaN);
+          PackConv1d(w, b, in, k).ApplyWindow(
+              x.data(), {.channels = in, .stride = stride, .pad = pad, .length = length},
+              rows, y.data(), out);
+          for (int l = 0; l < rows; ++l)
+            for (int o = 0; o < out; ++o) {
+              double want = b[o];
+              for (int j = 0; j < k; ++j) {
+                const int row = stride * l - pad + j;
+                if (row < 0 || row >= length) continue;
+                for (int i = 0; i < in; ++i)
+                  want += double(w[(size_t(o) * in + i) * k + j]) * x[row * in + i];
+              }
+              EXPECT_NEAR(y[l * out + o], want, kGemmTolerance)
+                  << "length " << length << " k " << k << " stride " << stride << " out "
+                  << out << " l " << l << " o " << o;
+            }
+        }
+}
+
+}  // namespace
+}  // namespace glimpse::internal
