@@ -143,9 +143,15 @@ EstimateResult CrossEntropyMethod::DoEstimate(const EstimationProblem& problem,
       double v = 0.0;
       for (const Sample& e : elites) v += (e.x[k] - m) * (e.x[k] - m);
       const double s = std::sqrt(v / elites.size());
-      mean[k] = o.smoothing * m + (1.0 - o.smoothing) * mean[k];
+      const double moved = o.smoothing * (m - mean[k]);
+      mean[k] += moved;
       std[k] = std::max(o.std_smoothing * s + (1.0 - o.std_smoothing) * std[k],
                         o.min_std_fraction * width[k]);
+      // A mean still travelling keeps its std at least as wide as the last step: the
+      // elites of a narrow distribution sit on its leading side, so the mean can move
+      // about one std per iteration, and a std that shrinks geometrically meanwhile
+      // freezes it short of the optimum along a smooth coordinate (p_obs in a joint fit).
+      if (o.drift_floor) std[k] = std::max(std[k], std::abs(moved));
       converged = converged && std[k] < o.tolerance * width[k];
     }
     summary.trace.push_back({summary.evaluations, best.value, best.x});

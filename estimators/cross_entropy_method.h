@@ -28,7 +28,9 @@ class CrossEntropyMethod final : public Estimator {
     double initial_std_fraction = 0.3;  // of the bound width
     double min_std_fraction = 1e-6;   // variance floor, of the bound width
     double tolerance = 1e-5;          // converged when every std < tolerance x width
-    double improvement_tolerance = 1e-9;  // absolute, in log-likelihood units
+    // Absolute, in nats: far below the 1.92 nats that bound a 95% likelihood interval,
+    // so gains smaller than this do not change what the data say, only the budget.
+    double improvement_tolerance = 0.05;
     int patience = 12;                // iterations without improvement before stopping
     int max_iterations = 200;
     bool elitism = true;              // keep the previous elites in the selection pool
@@ -36,6 +38,9 @@ class CrossEntropyMethod final : public Estimator {
     // cliff on the small-cone side, and a std that collapses as fast as the mean moves
     // stalls short of the edge in the less sensitive coordinate.
     double std_smoothing = 0.5;
+    // Floor each std_k at the distance its mean moved in the iteration (see the file
+    // comment): convergence needs the mean to have stopped, not just the std to shrink.
+    bool drift_floor = true;
 
     bool IsValid(std::string* why) const;
   };

@@ -53,8 +53,17 @@ EstimatorOptions Budget(uint64_t seed = 1, int evaluations = 20000) {
   return o;
 }
 
+// The default improvement_tolerance (0.05) is in nats of a log-likelihood; this toy's
+// whole range near the optimum is smaller, so it asks for every gain.
+CrossEntropyMethod::Options EveryGain() {
+  CrossEntropyMethod::Options o;
+  o.improvement_tolerance = 1e-12;
+  return o;
+}
+
 TEST(CrossEntropyMethodTest, MaximisesASmoothQuadratic) {
-  const EstimateResult r = CrossEntropyMethod().Estimate(QuadraticProblem(), Budget());
+  const EstimateResult r =
+      CrossEntropyMethod(EveryGain()).Estimate(QuadraticProblem(), Budget());
   ASSERT_EQ(r.params.size(), 3u);
   EXPECT_NEAR(r.params[0], kOptimum[0], kQuadraticTolerance);
   EXPECT_NEAR(r.params[2], kOptimum[1], kQuadraticTolerance);
@@ -68,6 +77,31 @@ TEST(CrossEntropyMethodTest, MaximisesASmoothQuadratic) {
   // The trace's best value never decreases.
   for (size_t k = 1; k < r.summary.trace.size(); ++k)
     EXPECT_GE(r.summary.trace[k].best_value, r.summary.trace[k - 1].best_value);
+}
+
+TEST(CrossEntropyMethodTest, DriftFloorLetsTheMeanTravelPastItsStartingWidth) {
+  // One smooth coordinate, the optimum 0.8 of the box away from the start and the
+  // initial std 1% of the box: with the std halving each iteration the mean can travel
+  // only about the sum of the stds (a few percent of the box) and converges on the
+  // slope; with the drift floor the std keeps pace with the mean and it gets there.
+  EstimationProblem p;
+  p.objective = [](const std::vector<double>& x) {
+    return ObjectiveValue{-1e4 * (x[0] - 0.9) * (x[0] - 0.9), 0.0};
+  };
+  p.names = {"p"};
+  p.estimated = {0};
+  p.lower = {0.0};
+  p.upper = {1.0};
+  p.start = {0.1};
+  CrossEntropyMethod::Options o;
+  o.initial_std_fraction = 0.01;
+  o.drift_floor = false;
+  const EstimateResult frozen = CrossEntropyMethod(o).Estimate(p, Budget());
+  EXPECT_GT(std::abs(frozen.params[0] - 0.9), 0.5);
+  EXPECT_EQ(frozen.summary.termination, TerminationType::kConverged);  // prematurely
+  o.drift_floor = true;
+  const EstimateResult r = CrossEntropyMethod(o).Estimate(p, Budget());
+  EXPECT_NEAR(r.params[0], 0.9, 1e-2);  // 1 nat below the top is 0.01 away
 }
 
 TEST(CrossEntropyMethodTest, SameSeedGivesTheSameResult) {
