@@ -127,4 +127,11 @@ class Estimator {
 std::unique_ptr<Estimator> MakeEstimator(const std::string& name);
 std::vector<std::string> KnownEstimators();
 
+// One of KnownEstimators() configured for its place in a chain "a+b": the global stage
+// (a) only has to bring the local one (b) near. MakeEstimator("a+b") chains exactly
+// MakeChainStage("a", kGlobal) and MakeChainStage("b", kLocal); kAlone is
+// MakeEstimator("a"). Returns nullptr for an unknown name.
+enum class ChainRole { kAlone, kGlobal, kLocal };
+std::unique_ptr<Estimator> MakeChainStage(const std::string& name, ChainRole role);
+
 }  // namespace glimpse

@@ -8,32 +8,39 @@
 #include "estimators/profile_estimator.h"
 
 namespace glimpse {
-namespace {
 
-// `global`: the first stage of a chain only has to bring the local stage near, so it
-// stops at a coarser tolerance.
-std::unique_ptr<Estimator> MakeSingle(const std::string& name, bool global = false) {
+// In a chain the global stage only has to bring the local one near, so CEM stops at a
+// coarser tolerance; and Ceres, started there, anneals in two stages from a narrower
+// smoothing: the widest only serves a start far from the optimum, and the exact sweeps
+// that finish it search the whole range of r_obs and theta_obs either way.
+std::unique_ptr<Estimator> MakeChainStage(const std::string& name, ChainRole role) {
   if (name == "cem") {
     CrossEntropyMethod::Options o;
-    if (global) o.tolerance = 1e-2;
+    if (role == ChainRole::kGlobal) o.tolerance = 5e-2;
     return std::make_unique<CrossEntropyMethod>(o);
   }
   if (name == "profile") return std::make_unique<ProfileEstimator>();
   if (name == "bo") return std::make_unique<BayesianOptimization>();
-  if (name == "ceres") return std::make_unique<CeresRefinement>();
+  if (name == "ceres") {
+    CeresRefinement::Options o;
+    if (role == ChainRole::kLocal) {
+      o.initial_temperature = 0.005;  // then 0.0005: two stages instead of four
+      o.anneal_factor = 10.0;
+    }
+    return std::make_unique<CeresRefinement>(o);
+  }
   return nullptr;
 }
-
-}  // namespace
 
 // An explicit table, not static self-registration (which silently drops entries
 // from static libraries). "a+b" chains two of them.
 std::unique_ptr<Estimator> MakeEstimator(const std::string& name) {
   const size_t plus = name.find('+');
   if (plus == std::string::npos) {
-    if (auto e = MakeSingle(name)) return e;
+    if (auto e = MakeChainStage(name, ChainRole::kAlone)) return e;
   } else if (name.find('+', plus + 1) == std::string::npos) {
-    auto first = MakeSingle(name.substr(0, plus), /*global=*/true), second = MakeSingle(name.substr(plus + 1));
+    auto first = MakeChainStage(name.substr(0, plus), ChainRole::kGlobal),
+         second = MakeChainStage(name.substr(plus + 1), ChainRole::kLocal);
     if (first && second) return std::make_unique<ChainedEstimator>(std::move(first), std::move(second));
   }
   std::string known;

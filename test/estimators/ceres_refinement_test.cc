@@ -16,7 +16,6 @@
 
 #include "estimators/bayesian_optimization.h"
 #include "estimators/chained_estimator.h"
-#include "estimators/cross_entropy_method.h"
 #include "estimators/observation_fit.h"
 #include "estimators/profile_estimator.h"
 #include "inference/simulator.h"
@@ -197,16 +196,6 @@ EstimatorOptions Budget(int evaluations = kChainBudget, uint64_t seed = 3) {
   return o;
 }
 
-// The first stage exactly as the factory builds it for a chain.
-std::unique_ptr<Estimator> FirstStage(const std::string& name) {
-  if (name == "cem") {
-    CrossEntropyMethod::Options o;
-    o.tolerance = 1e-3;  // a chain's global stage stops coarser
-    return std::make_unique<CrossEntropyMethod>(o);
-  }
-  return MakeEstimator(name);
-}
-
 void ExpectChainAddsUp(const std::string& first, const std::string& second) {
   const std::string name = first + "+" + second;
   const auto chain = MakeEstimator(name);
@@ -222,11 +211,12 @@ void ExpectChainAddsUp(const std::string& first, const std::string& second) {
 
   // The stages run alone: the first from the problem, the second from its estimate
   // with what is left of the budget. Every stage is deterministic.
-  const EstimateResult a = FirstStage(first)->Estimate(problem, options);
+  const EstimateResult a = MakeChainStage(first, ChainRole::kGlobal)->Estimate(problem, options);
   EstimationProblem next = problem;
   next.start = a.params;
   const EstimateResult b =
-      MakeEstimator(second)->Estimate(next, Budget(std::max(1, kChainBudget - a.summary.evaluations)));
+      MakeChainStage(second, ChainRole::kLocal)
+          ->Estimate(next, Budget(std::max(1, kChainBudget - a.summary.evaluations)));
   EXPECT_GE(r.summary.evaluations, a.summary.evaluations) << report;
   EXPECT_EQ(r.summary.evaluations, a.summary.evaluations + b.summary.evaluations) << report;
   EXPECT_EQ(r.summary.iterations, a.summary.iterations + b.summary.iterations) << report;
@@ -264,7 +254,8 @@ TEST(ChainedEstimatorTest, BoThenCeresAddsUp) {
   const EstimationProblem problem = JointProblem(engine);
   constexpr int kBoBudget = 40;
   const EstimateResult r = chain->Estimate(problem, Budget(kBoBudget));
-  const EstimateResult a = MakeEstimator("bo")->Estimate(problem, Budget(kBoBudget));
+  const EstimateResult a =
+      MakeChainStage("bo", ChainRole::kGlobal)->Estimate(problem, Budget(kBoBudget));
   EXPECT_LE(a.summary.evaluations, kBoBudget);
   EXPECT_GE(r.summary.evaluations, a.summary.evaluations);
   if (a.summary.evaluations >= kBoBudget) {  // nothing left: the chain stops after bo
@@ -276,7 +267,8 @@ TEST(ChainedEstimatorTest, BoThenCeresAddsUp) {
   EstimationProblem next = problem;
   next.start = a.params;
   const EstimateResult b =
-      MakeEstimator("ceres")->Estimate(next, Budget(kBoBudget - a.summary.evaluations));
+      MakeChainStage("ceres", ChainRole::kLocal)
+          ->Estimate(next, Budget(kBoBudget - a.summary.evaluations));
   EXPECT_EQ(r.summary.evaluations, a.summary.evaluations + b.summary.evaluations);
   EXPECT_EQ(r.log_likelihood, std::max(a.log_likelihood, b.log_likelihood));
   EXPECT_GE(r.log_likelihood, a.log_likelihood);
