@@ -14,10 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "estimators/bayesian_optimization.h"
 #include "estimators/chained_estimator.h"
 #include "estimators/observation_fit.h"
-#include "estimators/profile_estimator.h"
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
