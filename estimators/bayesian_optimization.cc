@@ -27,6 +27,18 @@ constexpr uint32_t kDesignStream = 0x424F0001u;     // "BO" 1: the initial desig
 constexpr uint32_t kCandidateStream = 0x424F0002u;  // candidates, block = iteration
 constexpr uint32_t kFallbackStream = 0x424F0003u;   // uniform points while none is finite
 
+// The trust region's box: at most this ratio between its longest and shortest edge
+// (log), and announced to problem.focus kFocusExpansion times larger, again when it
+// has left that box (then grown to cover both: a move need not rebuild the engine) or
+// halved in every coordinate since (each announcement may rebuild the objective's
+// engine). 1e6: a smooth parameter (p_obs) beside two cliff-bound ones (r_obs,
+// theta_obs) needs an edge some 1e5 times theirs near the end.
+constexpr double kLogMaxAspect = 13.815510557964274;  // log(1e6)
+constexpr double kFocusExpansion = 4.0;
+// The smallest trust_region_min_length: with edges up to 1e6 apart the shortest in 3-D
+// is then still 1e-10, some 1e5 ulps of the unit box.
+constexpr double kMinTrustRegionLength = 1e-8;
+
 // Compass searches stop when the step falls below this (unit box).
 constexpr double kMinPatternStep = 1e-6;
 
@@ -124,6 +136,61 @@ Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_
     }
   }
   return u;
+}
+
+std::vector<int> NearbyPoints(const std::vector<Eigen::VectorXd>& points,
+                              const Eigen::VectorXd& centre, const Eigen::VectorXd& box_lo,
+                              const Eigen::VectorXd& box_width, double fit_factor,
+                              int min_points, int max_points) {
+  // Distance from the centre in the max norm, in units of the box's half-widths
+  // (each side's own, the box being clipped to the unit box).
+  const int n = static_cast<int>(points.size()), d = static_cast<int>(centre.size());
+  std::vector<std::pair<double, int>> order(n);
+  for (int i = 0; i < n; ++i) {
+    double r = 0.0;
+    for (int k = 0; k < d; ++k) {
+      const double delta = points[i](k) - centre(k);
+      const double half = delta < 0.0 ? centre(k) - box_lo(k)
+                                      : box_lo(k) + box_width(k) - centre(k);
+      r = std::max(r, half > 0.0 ? std::abs(delta) / half : (delta == 0.0 ? 0.0 : kInf));
+    }
+    order[i] = {r, i};
+  }
+  std::sort(order.begin(), order.end());  // ties by index: the same run on any machine
+  int count = 0;
+  while (count < n && order[count].first <= fit_factor) ++count;
+  count = std::min(std::max(count, std::min(min_points, n)), std::min(max_points, n));
+  std::vector<int> used(count);
+  for (int r = 0; r < count; ++r) used[r] = order[r].second;
+  std::sort(used.begin(), used.end());
+  return used;
+}
+
+TrustRegion::TrustRegion(const BayesianOptimization::Options& o, int dim)
+    : length_(o.trust_region_initial_length),
+      min_length_(o.trust_region_min_length),
+      max_length_(o.trust_region_max_length),
+      success_tolerance_(o.trust_region_success_tolerance),
+      failure_tolerance_(o.trust_region_failure_tolerance > 0
+                             ? o.trust_region_failure_tolerance
+                             : std::max(4, dim)) {}
+
+void TrustRegion::Record(bool success) {
+  if (success) {
+    failures_ = 0;
+    if (++successes_ >= success_tolerance_) {
+      successes_ = 0;
+      if (length_ < max_length_) ++doublings_;
+      length_ = std::min(2.0 * length_, max_length_);
+    }
+  } else {
+    successes_ = 0;
+    if (++failures_ >= failure_tolerance_) {
+      failures_ = 0;
+      ++halvings_;
+      length_ *= 0.5;
+    }
+  }
 }
 
 std::optional<Proposal> ProposeNext(const BayesianOptimization::Options& o,
@@ -252,6 +319,35 @@ bool BayesianOptimization::Options::IsValid(std::string* why) const {
   if (hyperparameter_searches < 1)
     return fail(
         integer("hyperparameter_searches", hyperparameter_searches, "must be >= 1"));
+  if (!trust_region) return true;
+  if (!(trust_region_initial_length > 0.0 && trust_region_initial_length <= 2.0))
+    return fail(Format("trust_region_initial_length = %g; must be in (0, 2]",
+                       trust_region_initial_length));
+  if (!(trust_region_max_length >= trust_region_initial_length &&
+        trust_region_max_length <= 2.0))
+    return fail(Format("trust_region_max_length = %g; must be in "
+                       "[trust_region_initial_length = %g, 2]",
+                       trust_region_max_length, trust_region_initial_length));
+  if (!(trust_region_min_length >= kMinTrustRegionLength &&
+        trust_region_min_length <= trust_region_initial_length))
+    return fail(Format("trust_region_min_length = %g; must be in "
+                       "[1e-8, trust_region_initial_length = %g]",
+                       trust_region_min_length, trust_region_initial_length));
+  if (trust_region_success_tolerance < 1)
+    return fail(integer("trust_region_success_tolerance", trust_region_success_tolerance,
+                        "must be >= 1"));
+  if (trust_region_failure_tolerance < 0)
+    return fail(integer("trust_region_failure_tolerance", trust_region_failure_tolerance,
+                        "must be >= 0 (0: max(4, dim))"));
+  if (!(std::isfinite(trust_region_improvement) && trust_region_improvement >= 0.0))
+    return fail(Format("trust_region_improvement = %g; must be finite and >= 0",
+                       trust_region_improvement));
+  if (!(std::isfinite(trust_region_fit_factor) && trust_region_fit_factor >= 1.0))
+    return fail(Format("trust_region_fit_factor = %g; must be finite and >= 1",
+                       trust_region_fit_factor));
+  if (trust_region_max_points < 2)
+    return fail(
+        integer("trust_region_max_points", trust_region_max_points, "must be >= 2"));
   return true;
 }
 
@@ -264,6 +360,7 @@ BayesianOptimization::Options BayesianOptimization::Options::Paper() {
   o.ei_tolerance = 0.0;
   o.stall_iterations = 0;
   o.warp_outputs = false;
+  o.trust_region = false;
   return o;
 }
 
@@ -333,32 +430,99 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
   GaussianProcess gp(gp_options);
   std::optional<Eigen::VectorXd> recommendation;
   int still = 0;
+  internal::TrustRegion region(o, d);
+  bool exact = true;  // every standard error so far 0
+  int incumbent = -1;  // the best observation (the first of equals)
+  // The trust region's centre: the best observation, or with Monte Carlo noise the
+  // evaluated point of best posterior mean in the last fit (a lucky draw of noise
+  // would otherwise hold the box).
+  int centre_index = -1;
+  double centre_mean = -kInf;  // its posterior mean, units of y (noisy objectives)
+  // The box's edges relative to region.length(), geometric mean 1: all 1, or the GP's
+  // length scales (in the unit box's units) when trust_region_anisotropic.
+  Eigen::VectorXd shape = Eigen::VectorXd::Ones(d);
+  Eigen::VectorXd focus_lo, focus_width;  // the box last announced to problem.focus
   for (int it = 0;; ++it) {
     const int n = static_cast<int>(points.size());
     double best = -kInf, worst = kInf;
-    for (double v : values)
-      if (std::isfinite(v)) best = std::max(best, v), worst = std::min(worst, v);
+    for (int i = 0; i < n; ++i) {
+      const double v = values[i];
+      if (!std::isfinite(v)) continue;
+      if (v > best) best = v, incumbent = i;  // the first of equals: ties do not move it
+      worst = std::min(worst, v);
+      exact = exact && noise[i] == 0.0;
+    }
     Eigen::VectorXd next(d);
     double log_max_ei = kInf;
     if (std::isfinite(best)) {
       const double range = best - worst;
       const double margin =
           o.non_finite_margin * (range > 0.0 ? range : std::max(1.0, std::abs(worst)));
-      Eigen::MatrixXd x(n, d);
-      Eigen::VectorXd y(n), noise_var(n);
-      for (int i = 0; i < n; ++i) {
-        x.row(i) = points[i].transpose();
-        y(i) = std::isfinite(values[i]) ? values[i] : worst - margin;
-        noise_var(i) = noise[i];
-        if (o.warp_outputs) {  // y -> -log(1 + best - y), noise by the delta method
-          const double gap = 1.0 + best - y(i);
-          y(i) = -std::log(gap);
-          noise_var(i) /= gap * gap;
+      // The GP's inputs: the unit box, or with a trust region the box around the
+      // incumbent mapped onto it (z = (u - box_lo) / box_width) and only the points
+      // near it.
+      Eigen::VectorXd box_lo = Eigen::VectorXd::Zero(d), box_width = Eigen::VectorXd::Ones(d);
+      std::vector<int> used(n);
+      std::iota(used.begin(), used.end(), 0);
+      if (o.trust_region) {
+        if (exact || centre_index < 0) centre_index = incumbent;
+        const Eigen::VectorXd& centre = points[centre_index];
+        for (int k = 0; k < d; ++k) {
+          const double half = 0.5 * region.length() * shape(k);
+          box_lo(k) = std::max(0.0, centre(k) - half);
+          box_width(k) = std::min(1.0, centre(k) + half) - box_lo(k);
         }
+        used = internal::NearbyPoints(points, centre, box_lo, box_width,
+                                      o.trust_region_fit_factor, design,
+                                      o.trust_region_max_points);
+        const Eigen::VectorXd box_hi = box_lo + box_width;
+        const bool inside =
+            focus_width.size() == d &&
+            (box_lo.array() >= focus_lo.array()).all() &&
+            (box_hi.array() <= (focus_lo + focus_width).array()).all();
+        const bool halved =
+            inside && (box_width.array() * 2.0 * kFocusExpansion <= focus_width.array()).all();
+        if (problem.focus && (!inside || halved)) {  // later evaluations lie in the box
+          const Eigen::VectorXd mid = box_lo + 0.5 * box_width;
+          Eigen::VectorXd f_lo = (mid - 0.5 * kFocusExpansion * box_width).cwiseMax(0.0);
+          Eigen::VectorXd f_hi = (mid + 0.5 * kFocusExpansion * box_width).cwiseMin(1.0);
+          if (!inside && focus_width.size() == d) {  // grow it: no rebuild for a move
+            f_lo = f_lo.cwiseMin(focus_lo);
+            f_hi = f_hi.cwiseMax(focus_lo + focus_width);
+          }
+          focus_lo = f_lo;
+          focus_width = f_hi - f_lo;
+          std::vector<double> flo = problem.start, fhi = problem.start;
+          for (int k = 0; k < d; ++k) {
+            const int i = problem.estimated[k];
+            flo[i] = lo(k) + focus_lo(k) * width(k);
+            fhi[i] = std::min(lo(k) + width(k), flo[i] + focus_width(k) * width(k));
+          }
+          problem.focus(flo, fhi);
+        }
+      }
+      const int m = static_cast<int>(used.size());
+      Eigen::MatrixXd x(m, d);
+      Eigen::VectorXd y(m), noise_var(m);
+      for (int r = 0; r < m; ++r) {
+        const int i = used[r];
+        x.row(r) = (points[i] - box_lo).cwiseQuotient(box_width).transpose();
+        y(r) = std::isfinite(values[i]) ? values[i] : worst - margin;
+        noise_var(r) = noise[i];
+        if (o.warp_outputs) {  // y -> -log(1 + best - y), noise by the delta method
+          const double gap = 1.0 + best - y(r);
+          y(r) = -std::log(gap);
+          noise_var(r) /= gap * gap;
+        }
+      }
+      std::optional<Eigen::VectorXd> previous;  // in the GP's inputs
+      if (recommendation) {
+        previous = (*recommendation - box_lo).cwiseQuotient(box_width);
+        if (previous->minCoeff() < 0.0 || previous->maxCoeff() > 1.0) previous.reset();
       }
       const std::optional<internal::Proposal> proposal =
           internal::ProposeNext(o, rng, static_cast<uint32_t>(it), x, y, noise_var,
-                                recommendation ? &*recommendation : nullptr, &gp);
+                                previous ? &*previous : nullptr, &gp);
       if (!proposal) {
         summary.termination = TerminationType::kFailure;
         summary.message =
@@ -366,13 +530,36 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
             "positive definite with jitter up to 1e-2)";
         break;
       }
+      if (o.trust_region && o.trust_region_anisotropic) {
+        // TuRBO's box: edges in proportion to the length scales, which the GP gives
+        // in units of this box's widths.
+        const Eigen::VectorXd log_scale =
+            gp.hyperparameters().log_length_scales + box_width.array().log().matrix();
+        // At most exp(kLogMaxAspect) between edges: the length scales come back in the units
+        // of the box they shaped, and uncapped that loop can run away.
+        const double mid = 0.5 * (log_scale.maxCoeff() + log_scale.minCoeff());
+        Eigen::VectorXd capped = log_scale.array().min(mid + 0.5 * kLogMaxAspect)
+                                     .max(mid - 0.5 * kLogMaxAspect).matrix();
+        shape = (capped.array() - capped.mean()).exp().matrix();
+      }
+      if (o.trust_region && !exact) {
+        Eigen::VectorXd x_mean;
+        gp.Predict(x, &x_mean, nullptr);
+        Eigen::Index r_best = 0;
+        const double m = x_mean.maxCoeff(&r_best);
+        centre_index = used[r_best];
+        centre_mean = o.warp_outputs ? best + 1.0 - std::exp(-m) : m;  // unwarped
+      }
+      const Eigen::VectorXd proposed =
+          box_lo + proposal->recommendation.cwiseProduct(box_width);
       if (recommendation) {
-        const double moved =
-            (proposal->recommendation - *recommendation).lpNorm<Eigen::Infinity>();
+        const double moved = (proposed - *recommendation).lpNorm<Eigen::Infinity>();
         still = moved < o.stall_tolerance ? still + 1 : 0;
       }
-      recommendation = proposal->recommendation;
-      next = proposal->next;
+      // With a trust region and an exact objective the best observation is the
+      // estimate (as in CEM): the GP's mean smooths the cliff it sits next to.
+      recommendation = o.trust_region && exact ? points[incumbent] : proposed;
+      next = (box_lo + proposal->next.cwiseProduct(box_width)).cwiseMax(0.0).cwiseMin(1.0);
       log_max_ei = proposal->log_max_ei;
       // The trace holds the best value observed (the GP's mean is in warped units).
       summary.trace.push_back({summary.evaluations, best, estimated(*recommendation)});
@@ -384,7 +571,17 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
     }
     if (options.progress) options.progress(it, summary.evaluations, best);
 
-    if (o.stall_iterations > 0 && still >= o.stall_iterations) {
+    if (o.trust_region && region.collapsed()) {
+      summary.termination = TerminationType::kConverged;
+      summary.message =
+          "converged: the trust region collapsed, its edge " +
+          Format("%.3g < trust_region_min_length = %g", region.length(),
+                 o.trust_region_min_length) +
+          " after " + std::to_string(region.halvings()) + " halvings and " +
+          std::to_string(region.doublings()) + " doublings";
+      break;
+    }
+    if (!o.trust_region && o.stall_iterations > 0 && still >= o.stall_iterations) {
       summary.termination = TerminationType::kNoImprovement;
       summary.message = "no improvement: the recommendation moved less than " +
                         Format("stall_tolerance = %g", o.stall_tolerance) +
@@ -392,7 +589,7 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
                         " iterations";
       break;
     }
-    if (o.ei_tolerance > 0.0 && log_max_ei < std::log(o.ei_tolerance)) {
+    if (!o.trust_region && o.ei_tolerance > 0.0 && log_max_ei < std::log(o.ei_tolerance)) {
       summary.termination = TerminationType::kConverged;
       summary.message = "converged: the largest expected improvement, " +
                         Format("%.3g x output std, is below ei_tolerance = %g",
@@ -404,16 +601,26 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
       summary.message = "reached max_iterations = " + std::to_string(o.max_iterations);
       break;
     }
-    if (summary.evaluations >= budget) {
+    // With a trust region and an exact objective the result needs no evaluation of
+    // its own: the whole budget may be spent.
+    const bool as_observed = o.trust_region && exact;
+    if (summary.evaluations >= (as_observed ? options.max_evaluations : budget)) {
       summary.termination = TerminationType::kMaxEvaluations;
       summary.message =
           "reached max_evaluations = " + std::to_string(options.max_evaluations) +
-          (options.max_evaluations >= 2 ? " (the last one evaluates the recommendation)"
-                                        : "");
+          (!as_observed && options.max_evaluations >= 2
+               ? " (the last one evaluates the recommendation)"
+               : "");
       break;
     }
-    observe(next);
+    const double value = observe(next);
     ++summary.iterations;
+    if (o.trust_region && std::isfinite(best)) {
+      // A success beats the best observation, or with noise the centre's mean.
+      const double reference = exact ? best : centre_mean;
+      region.Record(value > reference +
+                                o.trust_region_improvement * std::max(1.0, std::abs(best)));
+    }
   }
 
   // 3. The result: the recommendation, evaluated once more. Without a finite value
@@ -427,6 +634,12 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
     result.params = problem.start;
     result.log_likelihood = summary.initial_value;
     summary.final_value = result.log_likelihood;
+    return result;
+  }
+  if (o.trust_region && exact && incumbent >= 0) {  // the best observation, as it is
+    result.params = full(points[incumbent]);
+    result.log_likelihood = values[incumbent];
+    summary.final_value = values[incumbent];
     return result;
   }
   if (summary.evaluations < options.max_evaluations) {

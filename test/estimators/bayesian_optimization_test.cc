@@ -1,6 +1,8 @@
 // Tests for estimators/bayesian_optimization.h: log EI against the direct formula (and
 // a long-double reference where the direct one underflows), BO finds the maxima of 1-D
-// and 2-D test functions within a small budget, the same seed gives the same run, the
+// and 2-D test functions within a small budget, the trust region's edge rule on a
+// hand-made sequence and the points its GP sees, the corner of a sharp asymmetric
+// step objective recovered to a stated tolerance, the same seed gives the same run, the
 // options name their faults, the paper preset, the budget and the stopping reasons.
 #include "estimators/bayesian_optimization.h"
 
@@ -199,24 +201,162 @@ TEST(BayesianOptimizationTest, FindsTheMaximumOfNegativeBranin) {
 }
 
 TEST(BayesianOptimizationTest, ConvergesOnAQuadraticAndSaysWhy) {
-  CountedProblem c = MakeProblem(
-      [](const std::vector<double>& p) {
-        return -4.0 * (p[0] - 0.3) * (p[0] - 0.3) - (p[1] + 0.5) * (p[1] + 0.5);
-      },
-      {-1.0, -1.0}, {1.0, 1.0}, {0.9, 0.9}, {0, 1});
+  auto quadratic = [](const std::vector<double>& p) {
+    return -4.0 * (p[0] - 0.3) * (p[0] - 0.3) - (p[1] + 0.5) * (p[1] + 0.5);
+  };
   EstimatorOptions options;
   options.max_evaluations = 200;
+  {  // The default: the trust region collapses around the maximiser.
+    CountedProblem c = MakeProblem(quadratic, {-1.0, -1.0}, {1.0, 1.0}, {0.9, 0.9}, {0, 1});
+    const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+    EXPECT_NEAR(r.params[0], 0.3, 1e-4);
+    EXPECT_NEAR(r.params[1], -0.5, 1e-4);
+    EXPECT_EQ(r.summary.termination, TerminationType::kConverged) << r.summary.FullReport();
+    EXPECT_THAT(r.summary.message, HasSubstr("trust region collapsed"));
+    EXPECT_LT(r.summary.evaluations, 200);
+  }
+  {  // Without one: the EI or stall stops.
+    CountedProblem c = MakeProblem(quadratic, {-1.0, -1.0}, {1.0, 1.0}, {0.9, 0.9}, {0, 1});
+    BayesianOptimization::Options o;
+    o.trust_region = false;
+    const EstimateResult r = BayesianOptimization(o).Estimate(c.problem, options);
+    EXPECT_NEAR(r.params[0], 0.3, 1e-2);
+    EXPECT_NEAR(r.params[1], -0.5, 1e-2);
+    EXPECT_TRUE(r.summary.termination == TerminationType::kConverged ||
+                r.summary.termination == TerminationType::kNoImprovement)
+        << r.summary.FullReport();
+    if (r.summary.termination == TerminationType::kConverged)
+      EXPECT_THAT(r.summary.message, HasSubstr("expected improvement"));
+    else
+      EXPECT_THAT(r.summary.message, HasSubstr("recommendation moved less than"));
+    EXPECT_LT(r.summary.evaluations, 200);
+  }
+}
+
+TEST(TrustRegionTest, DoublesAfterSuccessesAndHalvesAfterFailures) {
+  BayesianOptimization::Options o;
+  o.trust_region_initial_length = 0.5;
+  o.trust_region_max_length = 1.0;
+  o.trust_region_min_length = 0.05;
+  o.trust_region_success_tolerance = 2;
+  o.trust_region_failure_tolerance = 3;
+  internal::TrustRegion region(o, 2);
+  struct Step {
+    bool success;
+    double length;  // expected after it
+  };
+  // S S doubles; a further S S is capped; F F S F F F: the success resets the count;
+  // then F F F halvings down to the collapse.
+  const std::vector<Step> steps = {
+      {true, 0.5},    {true, 1.0},    {true, 1.0},   {true, 1.0},   {false, 1.0},
+      {false, 1.0},   {true, 1.0},    {false, 1.0},  {false, 1.0},  {false, 0.5},
+      {true, 0.5},    {false, 0.5},   {false, 0.5},  {false, 0.25}, {false, 0.25},
+      {false, 0.25},  {false, 0.125}, {false, 0.125}, {false, 0.125}, {false, 0.0625},
+      {false, 0.0625}, {false, 0.0625}, {false, 0.03125}};
+  for (size_t i = 0; i < steps.size(); ++i) {
+    EXPECT_FALSE(region.collapsed()) << "before step " << i;
+    region.Record(steps[i].success);
+    EXPECT_EQ(region.length(), steps[i].length) << "after step " << i;
+  }
+  EXPECT_TRUE(region.collapsed());
+  EXPECT_EQ(region.doublings(), 1);  // the capped one does not count
+  EXPECT_EQ(region.halvings(), 5);
+}
+
+TEST(TrustRegionTest, DefaultFailureToleranceIsTuRBOs) {
+  const BayesianOptimization::Options o;  // trust_region_failure_tolerance = 0
+  EXPECT_EQ(internal::TrustRegion(o, 1).failure_tolerance(), 4);
+  EXPECT_EQ(internal::TrustRegion(o, 3).failure_tolerance(), 4);
+  EXPECT_EQ(internal::TrustRegion(o, 6).failure_tolerance(), 6);
+}
+
+TEST(TrustRegionTest, TheGpSeesTheNearbyPointsNearestFirst) {
+  // A box of half-width 0.1 about (0.5, 0.5); fit factor 2 reaches 0.2 in the max norm.
+  const std::vector<Eigen::VectorXd> points = {
+      Eigen::Vector2d(0.5, 0.5),   Eigen::Vector2d(0.9, 0.9),  // 0: centre, 1: far
+      Eigen::Vector2d(0.65, 0.5),  Eigen::Vector2d(0.5, 0.31),  // 2, 3: inside 2x
+      Eigen::Vector2d(0.75, 0.45), Eigen::Vector2d(0.55, 0.55)};  // 4: outside, 5: in box
+  const Eigen::Vector2d centre(0.5, 0.5), lo(0.4, 0.4), width(0.2, 0.2);
+  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 0, 100),
+            (std::vector<int>{0, 2, 3, 5}));
+  // At most 3: the farthest of those (3, at 1.9 half-widths) goes.
+  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 0, 3),
+            (std::vector<int>{0, 2, 5}));
+  // At least 5: the nearest outside (4, at 2.5) comes in.
+  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 5, 100),
+            (std::vector<int>{0, 2, 3, 4, 5}));
+  // A box clipped by the unit box: its side towards 0 has half-width 0.05, so a point
+  // 0.15 below the centre is 3 of those away, one 0.15 above only 1.5.
+  const std::vector<Eigen::VectorXd> edge = {Eigen::Vector2d(0.05, 0.5),
+                                             Eigen::Vector2d(0.2, 0.5),
+                                             Eigen::Vector2d(0.35, 0.5)};
+  EXPECT_EQ(internal::NearbyPoints(edge, Eigen::Vector2d(0.2, 0.5),
+                                   Eigen::Vector2d(0.15, 0.4), Eigen::Vector2d(0.15, 0.2),
+                                   2.0, 0, 100),
+            (std::vector<int>{1, 2}));
+}
+
+// A step objective shaped like the cone likelihood (inference/): a cliff on the
+// small-cone side, a gentle staircase on the other. Steps of kStep (relative) in each
+// of r and theta; each step into the cliff costs kCliffStep, each step away kSlopeStep,
+// so the maximisers (value 0) are [r*, r* (1 + kStep)) x [theta*, theta* (1 + kStep)).
+constexpr double kCornerR = 55.0, kCornerTheta = 0.392;
+constexpr double kStep = 1e-5;
+constexpr double kCliffStep = 1e4, kSlopeStep = 1.0;
+// The corner is recovered to this relative error (the paper-obs target: 0.1%) within
+// kCornerBudget evaluations. Over seeds 1-20 the worst error seen was 2.0e-5 (<= 201
+// evaluations); without the trust region 5% to 53%. With a smooth third parameter
+// (kSmoothCurvature, like p_obs) seeds 1-10 gave at worst 4.3e-4 on the corner and
+// 3e-4 on it (<= 288 evaluations); a cube-shaped box left it up to 0.7 off.
+constexpr double kCornerTolerance = 1e-3;
+constexpr int kCornerBudget = 400;
+constexpr double kSmoothCurvature = 2000.0, kSmoothMaximiser = 0.7;
+constexpr double kSmoothTolerance = 0.01;  // absolute, as for p_obs
+constexpr int kJointBudget = 600;
+
+double SharpCorner(double r, double theta) {
+  auto side = [](double x, double corner) {
+    const double steps = std::floor((x / corner - 1.0) / kStep);
+    return steps < 0.0 ? kCliffStep * steps : -kSlopeStep * steps;
+  };
+  return side(r, kCornerR) + side(theta, kCornerTheta);
+}
+
+TEST(BayesianOptimizationTest, RecoversTheCornerOfASharpAsymmetricStep) {
+  // The paper's bounds and start (mid-box).
+  CountedProblem c = MakeProblem(
+      [](const std::vector<double>& p) { return SharpCorner(p[0], p[1]); },
+      {10.0, 0.1}, {125.0, 1.25}, {67.5, 0.675}, {0, 1});
+  EstimatorOptions options;
+  options.seed = 1;
+  options.max_evaluations = kCornerBudget;
   const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
-  EXPECT_NEAR(r.params[0], 0.3, 1e-2);
-  EXPECT_NEAR(r.params[1], -0.5, 1e-2);
-  EXPECT_TRUE(r.summary.termination == TerminationType::kConverged ||
-              r.summary.termination == TerminationType::kNoImprovement)
-      << r.summary.FullReport();
-  if (r.summary.termination == TerminationType::kConverged)
-    EXPECT_THAT(r.summary.message, HasSubstr("expected improvement"));
-  else
-    EXPECT_THAT(r.summary.message, HasSubstr("recommendation moved less than"));
-  EXPECT_LT(r.summary.evaluations, 200);
+  EXPECT_NEAR(r.params[0] / kCornerR, 1.0, kCornerTolerance) << r.summary.FullReport();
+  EXPECT_NEAR(r.params[1] / kCornerTheta, 1.0, kCornerTolerance) << r.summary.FullReport();
+  EXPECT_EQ(r.summary.termination, TerminationType::kConverged) << r.summary.FullReport();
+  EXPECT_THAT(r.summary.message, HasSubstr("trust region collapsed"));
+  // The result is the best observation, as observed.
+  EXPECT_EQ(r.log_likelihood, SharpCorner(r.params[0], r.params[1]));
+  EXPECT_EQ(r.summary.evaluations, *c.calls);
+}
+
+TEST(BayesianOptimizationTest, RecoversASmoothParameterBesideTheCorner) {
+  // The joint fit's shape: the box must stay long in the smooth coordinate while it
+  // closes on the corner in the other two.
+  CountedProblem c = MakeProblem(
+      [](const std::vector<double>& p) {
+        return SharpCorner(p[0], p[1]) -
+               kSmoothCurvature * (p[2] - kSmoothMaximiser) * (p[2] - kSmoothMaximiser);
+      },
+      {10.0, 0.1, 0.0}, {125.0, 1.25, 1.0}, {67.5, 0.675, 0.5}, {0, 1, 2});
+  EstimatorOptions options;
+  options.seed = 1;
+  options.max_evaluations = kJointBudget;
+  const EstimateResult r = BayesianOptimization().Estimate(c.problem, options);
+  EXPECT_NEAR(r.params[0] / kCornerR, 1.0, kCornerTolerance) << r.summary.FullReport();
+  EXPECT_NEAR(r.params[1] / kCornerTheta, 1.0, kCornerTolerance) << r.summary.FullReport();
+  EXPECT_NEAR(r.params[2], kSmoothMaximiser, kSmoothTolerance) << r.summary.FullReport();
+  EXPECT_EQ(r.summary.termination, TerminationType::kConverged) << r.summary.FullReport();
 }
 
 TEST(BayesianOptimizationTest, SameSeedGivesTheSameRun) {
@@ -277,8 +417,9 @@ TEST(BayesianOptimizationTest, FillsTheTraceAndCallsProgress) {
   const EstimateResult r = BayesianOptimization(o).Estimate(c.problem, options);
   EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations);
   EXPECT_EQ(r.summary.iterations, 6);
-  // The start and 3 design points (2 dim + 2 = 4), 6 iterations, the recommendation.
-  EXPECT_EQ(r.summary.evaluations, 4 + 6 + 1);
+  // The start and 3 design points (2 dim + 2 = 4), 6 iterations; with the trust region
+  // and an exact objective the result is the best observation, not evaluated again.
+  EXPECT_EQ(r.summary.evaluations, 4 + 6);
   ASSERT_EQ(r.summary.trace.size(), 7u);  // after the design and after each iteration
   EXPECT_EQ(calls, 7);
   EXPECT_EQ(r.summary.trace.front().evaluations, 4);
@@ -360,6 +501,18 @@ TEST(BayesianOptimizationTest, OptionsNameTheViolatedField) {
       {[](auto* o) { o->non_finite_margin = 0.0; }, "non_finite_margin"},
       {[](auto* o) { o->hyperparameter_starts = -1; }, "hyperparameter_starts"},
       {[](auto* o) { o->hyperparameter_searches = 0; }, "hyperparameter_searches"},
+      {[](auto* o) { o->trust_region_initial_length = 0.0; },
+       "trust_region_initial_length = 0"},
+      {[](auto* o) { o->trust_region_max_length = 1.0; }, "trust_region_max_length = 1"},
+      {[](auto* o) { o->trust_region_min_length = 1e-12; },
+       "trust_region_min_length = 1e-12"},
+      {[](auto* o) { o->trust_region_success_tolerance = 0; },
+       "trust_region_success_tolerance = 0"},
+      {[](auto* o) { o->trust_region_failure_tolerance = -1; },
+       "trust_region_failure_tolerance = -1"},
+      {[](auto* o) { o->trust_region_improvement = -1.0; }, "trust_region_improvement"},
+      {[](auto* o) { o->trust_region_fit_factor = 0.5; }, "trust_region_fit_factor = 0.5"},
+      {[](auto* o) { o->trust_region_max_points = 1; }, "trust_region_max_points = 1"},
   };
   std::string why;
   EXPECT_TRUE(BayesianOptimization::Options().IsValid(&why)) << why;
@@ -390,6 +543,8 @@ TEST(BayesianOptimizationTest, PaperPresetHasTheToolboxSettings) {
   EXPECT_DOUBLE_EQ(p.kappa, 2.576);
   EXPECT_EQ(p.initial_points, 4);
   EXPECT_EQ(p.max_iterations, 45);
+  EXPECT_FALSE(p.trust_region);
+  EXPECT_FALSE(p.warp_outputs);
   // It runs all 45 iterations: 4 + 45 evaluations and one at the recommendation.
   CountedProblem c =
       MakeProblem([](const std::vector<double>& v) { return TwoPeaks(v[0]); }, {0.0},
