@@ -19,7 +19,11 @@ std::unique_ptr<Estimator> MakeSingle(const std::string& name, bool global = fal
     return std::make_unique<CrossEntropyMethod>(o);
   }
   if (name == "profile") return std::make_unique<ProfileEstimator>();
-  if (name == "bo") return std::make_unique<BayesianOptimization>();
+  if (name == "bo") {
+    BayesianOptimization::Options o;
+    if (global) o.trust_region_min_length = 1e-2;
+    return std::make_unique<BayesianOptimization>(o);
+  }
   if (name == "ceres") return std::make_unique<CeresRefinement>();
   return nullptr;
 }
