@@ -9,8 +9,8 @@
 
 namespace glimpse {
 
-// In a chain the global stage only has to bring the local one near, so CEM stops at a
-// coarser tolerance; and Ceres, started there, anneals in two stages from a narrower
+// In a chain the global stage only has to bring the local one near, so CEM and BO stop
+// at a coarser tolerance (a wider trust region for BO); and Ceres, started there, anneals in two stages from a narrower
 // smoothing: the widest only serves a start far from the optimum, and the exact sweeps
 // that finish it search the whole range of r_obs and theta_obs either way.
 std::unique_ptr<Estimator> MakeChainStage(const std::string& name, ChainRole role) {
@@ -20,7 +20,11 @@ std::unique_ptr<Estimator> MakeChainStage(const std::string& name, ChainRole rol
     return std::make_unique<CrossEntropyMethod>(o);
   }
   if (name == "profile") return std::make_unique<ProfileEstimator>();
-  if (name == "bo") return std::make_unique<BayesianOptimization>();
+  if (name == "bo") {
+    BayesianOptimization::Options o;
+    if (role == ChainRole::kGlobal) o.trust_region_min_length = 1e-2;
+    return std::make_unique<BayesianOptimization>(o);
+  }
   if (name == "ceres") {
     CeresRefinement::Options o;
     if (role == ChainRole::kLocal) {
