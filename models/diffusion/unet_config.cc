@@ -2,6 +2,26 @@
 
 namespace glimpse {
 
+const char* UnetConditioningName(UnetConditioning conditioning) {
+  switch (conditioning) {
+    case UnetConditioning::kFilm:
+      return "film";
+    case UnetConditioning::kCrossAttention:
+      return "cross_attention";
+  }
+  return "unknown";
+}
+
+bool ParseUnetConditioning(const std::string& name, UnetConditioning* conditioning) {
+  for (UnetConditioning c : {UnetConditioning::kFilm, UnetConditioning::kCrossAttention}) {
+    if (name == UnetConditioningName(c)) {
+      *conditioning = c;
+      return true;
+    }
+  }
+  return false;
+}
+
 bool UnetConfig::IsValid(std::string* why) const {
   auto fail = [&](const std::string& message) {
     if (why) *why = message;
@@ -24,6 +44,20 @@ bool UnetConfig::IsValid(std::string* why) const {
   if (horizon < factor || horizon % factor != 0)
     return fail("horizon = " + std::to_string(horizon) + "; must be a multiple of " +
                 std::to_string(factor) + " for " + std::to_string(down_dims.size()) + " levels");
+  if (conditioning != UnetConditioning::kCrossAttention) return true;
+  if (attention_heads < 1)
+    return fail("attention_heads = " + std::to_string(attention_heads) + "; must be >= 1");
+  for (int d : down_dims) {
+    if (d % attention_heads != 0)
+      return fail("down_dims entry " + std::to_string(d) + " is not a multiple of attention_heads = " +
+                  std::to_string(attention_heads) + " (each head takes an equal share of channels)");
+  }
+  if (token_dim < 1) return fail("token_dim = " + std::to_string(token_dim) + "; must be >= 1");
+  if (cond_dim == 0 && cond_tokens != 0)
+    return fail("cond_tokens = " + std::to_string(cond_tokens) + "; must be 0 when cond_dim = 0");
+  if (cond_dim > 0 && (cond_tokens < 1 || cond_dim % cond_tokens != 0))
+    return fail("cond_tokens = " + std::to_string(cond_tokens) + "; must be >= 1 and divide cond_dim = " +
+                std::to_string(cond_dim) + " (one token per equal chunk of the observation)");
   return true;
 }
 

@@ -5,7 +5,8 @@
 //
 // Weights and biases of convolutions and linear layers are uniform in
 // +-scale / sqrt(fan_in) (scale = 1: PyTorch's default initialisation ranges);
-// GroupNorm weights are 1 + U(-scale, scale) and its biases U(-scale, scale).
+// GroupNorm weights are 1 + U(-scale, scale) and its biases U(-scale, scale), and so
+// is the cross-attention's token position embedding, U(-scale, scale).
 //
 //   const TensorMap weights = RandomUnetWeights(config, /*seed=*/7, /*scale=*/1.0f);
 #pragma once
@@ -35,6 +36,18 @@ inline UnetConfig SmallUnetConfig() {
   return c;
 }
 
+// The small network with cross-attention: 2 heads of 4 and 8 channels, the observation
+// as 2 tokens of width 6 (cond_dim 6, not the FiLM config's 5, so that it splits).
+inline UnetConfig SmallCrossAttentionConfig() {
+  UnetConfig c = SmallUnetConfig();
+  c.conditioning = UnetConditioning::kCrossAttention;
+  c.cond_dim = 6;
+  c.attention_heads = 2;
+  c.cond_tokens = 2;
+  c.token_dim = 6;
+  return c;
+}
+
 struct UnetParameter {
   std::string name;
   std::vector<int64_t> shape;
@@ -45,6 +58,7 @@ struct UnetParameter {
 inline std::vector<UnetParameter> UnetParameters(const UnetConfig& config) {
   std::vector<UnetParameter> list;
   const int64_t k = config.kernel_size, e = config.step_embed_dim;
+  const bool attention = config.conditioning == UnetConditioning::kCrossAttention;
   // Conv1d [out, in, k]; a Linear is the k = 0 case, [out, in].
   auto conv = [&](const std::string& p, int64_t in, int64_t out, int64_t kernel) {
     std::vector<int64_t> shape = {out, in};
@@ -62,11 +76,25 @@ inline std::vector<UnetParameter> UnetParameters(const UnetConfig& config) {
     norm(p + ".norm0", out);
     conv(p + ".conv1", out, out, k);
     norm(p + ".norm1", out);
-    conv(p + ".film", e + config.cond_dim, 2 * out, 0);
+    if (attention) {
+      conv(p + ".attention.query", out, out, 0);
+      conv(p + ".attention.key", config.token_dim, out, 0);
+      conv(p + ".attention.value", config.token_dim, out, 0);
+      conv(p + ".attention.out", out, out, 0);
+    } else {
+      conv(p + ".film", e + config.cond_dim, 2 * out, 0);
+    }
     if (in != out) conv(p + ".residual", in, out, 1);
   };
   conv("step_encoder.linear1", e, 4 * e, 0);
   conv("step_encoder.linear2", 4 * e, e, 0);
+  if (attention) {
+    conv("tokens.step", e, config.token_dim, 0);
+    if (config.cond_dim > 0) {
+      conv("tokens.obs", config.cond_dim / config.cond_tokens, config.token_dim, 0);
+      list.push_back({"tokens.position", {config.cond_tokens, config.token_dim}, 1, false});
+    }
+  }
   const std::vector<int>& d = config.down_dims;
   const int levels = static_cast<int>(d.size());
   for (int i = 0; i < levels; ++i) {
