@@ -28,6 +28,12 @@ struct PackedGemm {
   std::vector<float> panels;  // [panel][kk][16]: W[16 panel + o, kk], zero past out
   std::vector<float> bias;    // [16 panels], zero past out
 
+  // W[o, kk] in the panels, for a weight that changes after packing (the cross-
+  // attention's memory terms: unet_forward.cc).
+  float& at(int o, int kk) {
+    return panels[(size_t(o / kPanel) * depth + kk) * kPanel + o % kPanel];
+  }
+
   // The input rows that output row l reads: taps j = 0 .. depth / channels - 1 at input
   // row stride l - pad + j, each `channels` floats; those outside [0, length) are zero.
   struct Window {

@@ -101,15 +101,33 @@ namespace {
 struct Norm {
   std::vector<float> gamma, beta;
 };
+// Cross-attention of a block of width b, in the folded form that PredictNoise runs.
+// Head h's score of memory token j at position l is h_l . u_hj + c_hj, with
+// u_hj = W_q^h^T k_j^h / sqrt(d_h) and c_hj = b_q^h . k_j^h / sqrt(d_h); its output is
+// b_out + sum_hj w_hjl vw_hj with vw_hj = W_out[:, head h] v_j^h. With few tokens (3
+// by default) both are rank-(heads x tokens) products, about 12 b multiply-adds a
+// position where the unfolded query and output projections would take 2 b^2.
+struct Attention {
+  int heads = 0, head_dim = 0;
+  RowMatrixXf query_w, key_w, value_w, out_w;  // [b, b], [b, T], [b, T], [b, b]
+  Eigen::RowVectorXf query_b, key_b, value_b, out_b;
+  // Of the step token m_0 for every t, row t: u and vw [kNumTrainSteps, heads b] with
+  // head h at columns [h b, (h + 1) b), c [kNumTrainSteps, heads].
+  RowMatrixXf step_u, step_c, step_vw;
+};
 struct Block {
   int in = 0, out = 0;
   PackedGemm conv0, conv1, residual;  // residual only when in != out
   Norm norm0, norm1;
   RowMatrixXf film_obs_w;  // [2 out, cond_dim]: the film.weight columns on Mish(obs)
   RowMatrixXf film_step;   // [kNumTrainSteps, 2 out]: row t = W_s Mish(s(t)) + film.bias
+  Attention attention;     // cross-attention only, in place of the two above
 };
 struct Network {
   UnetConfig config;
+  // Cross-attention: the observation tokens' Linear and position embedding.
+  RowMatrixXf token_obs_w, token_position;  // [T, cond_dim / n], [n, T]
+  Eigen::RowVectorXf token_obs_b;
   std::vector<Block> blocks;  // down (2 a level), mid (2), up (2 a level): call order
   std::vector<PackedGemm> downsample, upsample;  // upsample: phases 0 and 1 a level
   PackedGemm final_conv, final_out;
@@ -155,21 +173,77 @@ Norm GetNorm(const TensorMap& w, const std::string& p, int channels) {
   return {Get(w, p + ".weight", {channels}), Get(w, p + ".bias", {channels})};
 }
 
-// Mish(linear(x)) for the rows of x, Linear weight [out, in].
-RowMatrixXf MishLinear(const TensorMap& w, const std::string& p, const RowMatrixXf& x,
-                       int out) {
+RowMatrixXf GetMatrix(const TensorMap& w, const std::string& name, int rows, int cols) {
+  return ConstMatMap(Get(w, name, {rows, cols}).data(), rows, cols);
+}
+
+Eigen::RowVectorXf GetVector(const TensorMap& w, const std::string& name, int size) {
+  return Eigen::Map<const Eigen::RowVectorXf>(Get(w, name, {size}).data(), size);
+}
+
+// linear(x) for the rows of x, Linear weight [out, in].
+RowMatrixXf Linear(const TensorMap& w, const std::string& p, const RowMatrixXf& x,
+                   int out) {
   const int in = static_cast<int>(x.cols());
   RowMatrixXf y =
       x * ConstMatMap(Get(w, p + ".weight", {out, in}).data(), out, in).transpose();
   y.rowwise() +=
       Eigen::Map<const Eigen::RowVectorXf>(Get(w, p + ".bias", {out}).data(), out);
+  return y;
+}
+
+// Mish(linear(x)) for the rows of x, Linear weight [out, in].
+RowMatrixXf MishLinear(const TensorMap& w, const std::string& p, const RowMatrixXf& x,
+                       int out) {
+  RowMatrixXf y = Linear(w, p, x, out);
   Mish({y.data(), size_t(y.size())});
   return y;
 }
 
-// mish_step: [kNumTrainSteps, step_embed_dim], row t = Mish(s(t)).
+// The folded terms (struct Attention) of memory tokens m [r, T], row i of each output
+// for token i: u, vw [r, heads b], c [r, heads].
+void AttentionTerms(const Attention& a, const RowMatrixXf& m, RowMatrixXf& u,
+                    RowMatrixXf& c, RowMatrixXf& vw) {
+  const int b = static_cast<int>(a.out_w.rows()), dh = a.head_dim;
+  RowMatrixXf k = m * a.key_w.transpose(), v = m * a.value_w.transpose();
+  k.rowwise() += a.key_b;
+  v.rowwise() += a.value_b;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+  u.resize(m.rows(), a.heads * b);
+  c.resize(m.rows(), a.heads);
+  vw.resize(m.rows(), a.heads * b);
+  for (int h = 0; h < a.heads; ++h) {
+    const auto kh = k.middleCols(h * dh, dh);
+    u.middleCols(h * b, b).noalias() = scale * kh * a.query_w.middleRows(h * dh, dh);
+    c.col(h).noalias() = scale * kh * a.query_b.segment(h * dh, dh).transpose();
+    vw.middleCols(h * b, b).noalias() =
+        v.middleCols(h * dh, dh) * a.out_w.middleCols(h * dh, dh).transpose();
+  }
+}
+
+// step_tokens: [kNumTrainSteps, token_dim], row t = m_0(t).
+Attention GetAttention(const TensorMap& w, const UnetConfig& config, const std::string& p,
+                       int b, const RowMatrixXf& step_tokens) {
+  const int td = config.token_dim;
+  Attention a;
+  a.heads = config.attention_heads;
+  a.head_dim = b / a.heads;
+  a.query_w = GetMatrix(w, p + ".query.weight", b, b);
+  a.query_b = GetVector(w, p + ".query.bias", b);
+  a.key_w = GetMatrix(w, p + ".key.weight", b, td);
+  a.key_b = GetVector(w, p + ".key.bias", b);
+  a.value_w = GetMatrix(w, p + ".value.weight", b, td);
+  a.value_b = GetVector(w, p + ".value.bias", b);
+  a.out_w = GetMatrix(w, p + ".out.weight", b, b);
+  a.out_b = GetVector(w, p + ".out.bias", b);
+  AttentionTerms(a, step_tokens, a.step_u, a.step_c, a.step_vw);
+  return a;
+}
+
+// mish_step: [kNumTrainSteps, step_embed_dim], row t = Mish(s(t)); step_tokens: m_0(t)
+// (cross-attention only).
 Block GetBlock(const TensorMap& w, const UnetConfig& config, const std::string& p, int in,
-               int out, const RowMatrixXf& mish_step) {
+               int out, const RowMatrixXf& mish_step, const RowMatrixXf& step_tokens) {
   const int e = config.step_embed_dim, k = config.kernel_size;
   Block block;
   block.in = in;
@@ -179,6 +253,10 @@ Block GetBlock(const TensorMap& w, const UnetConfig& config, const std::string& 
   block.conv1 = GetConv(w, p + ".conv1", out, out, k);
   block.norm1 = GetNorm(w, p + ".norm1", out);
   if (in != out) block.residual = GetConv(w, p + ".residual", in, out, 1);
+  if (config.conditioning == UnetConditioning::kCrossAttention) {
+    block.attention = GetAttention(w, config, p + ".attention", out, step_tokens);
+    return block;
+  }
   const ConstMatMap film(
       Get(w, p + ".film.weight", {2 * out, e + config.cond_dim}).data(), 2 * out,
       e + config.cond_dim);
@@ -195,14 +273,74 @@ Block GetBlock(const TensorMap& w, const UnetConfig& config, const std::string& 
 struct UnetForward::Impl {
   std::shared_ptr<const internal::Network> net;
   std::vector<Eigen::VectorXf> film_obs;  // per block: W_o Mish(obs), [2 out]
+  // Cross-attention, per block: the folded attention (internal::Attention) as two
+  // packed GEMMs over the heads x (1 + cond_tokens) memory columns, column h (n + 1) + j
+  // for head h, token j. scores: [columns, b], the weights u_hj and biases c_hj; mix:
+  // [b, columns], the vw_hj and b_out. Token 0's entries are written for t by each
+  // RunBlock, the others by SetCondition.
+  std::vector<internal::PackedGemm> scores, mix;
   bool condition_set = false;
   // Signals [length, channels] start `margin` floats into their buffer, so that a
   // window's start pointer (x - pad channels) stays inside it; padding is never read.
   size_t margin = 0;
   std::vector<float> a, b, h, cat, film, mish_obs;
+  std::vector<float> attention;  // cross-attention: [length, columns] scores, weights
   std::vector<std::vector<float>> skips;
 
   static float* D(std::vector<float>& v, size_t margin) { return v.data() + margin; }
+
+  // The observation tokens' entries of every block's scores and mix (allocates a few
+  // small matrices: once a decision, not in PredictNoise).
+  void SetMemory(std::span<const float> observation) {
+    const UnetConfig& config = net->config;
+    if (config.cond_dim == 0) return;
+    const int n = config.cond_tokens, chunk = config.cond_dim / n;
+    internal::RowMatrixXf m =
+        internal::ConstMatMap(observation.data(), n, chunk) * net->token_obs_w.transpose();
+    m.rowwise() += net->token_obs_b;
+    m += net->token_position;
+    internal::RowMatrixXf u, c, vw;
+    for (size_t index = 0; index < scores.size(); ++index) {
+      const internal::Attention& at = net->blocks[index].attention;
+      internal::AttentionTerms(at, m, u, c, vw);
+      const int b = mix[index].out;
+      for (int h = 0; h < at.heads; ++h)
+        for (int j = 0; j < n; ++j) {
+          const int column = h * (n + 1) + 1 + j;
+          for (int kk = 0; kk < b; ++kk) scores[index].at(column, kk) = u(j, h * b + kk);
+          scores[index].bias[column] = c(j, h);
+          for (int o = 0; o < b; ++o) mix[index].at(o, column) = vw(j, h * b + o);
+        }
+    }
+  }
+
+  // hidden [length, b] += Attention(hidden, m) of block `index` at step t.
+  void Attend(int index, int t, float* hidden, int length) {
+    const internal::Attention& at = net->blocks[index].attention;
+    internal::PackedGemm& score = scores[index];
+    internal::PackedGemm& mixer = mix[index];
+    const int b = mixer.out, tokens = score.out / at.heads;
+    const float* u = at.step_u.row(t).data();
+    const float* vw = at.step_vw.row(t).data();
+    for (int h = 0; h < at.heads; ++h) {
+      const int column = h * tokens;
+      for (int kk = 0; kk < b; ++kk) score.at(column, kk) = u[h * b + kk];
+      score.bias[column] = at.step_c(t, h);
+      for (int o = 0; o < b; ++o) mixer.at(o, column) = vw[h * b + o];
+    }
+    float* w = attention.data();
+    score.Apply(hidden, b, length, w, score.out);
+    for (int l = 0; l < length; ++l)  // softmax over each head's tokens
+      for (int h = 0; h < at.heads; ++h) {
+        float* row = w + l * score.out + h * tokens;
+        const float top = *std::max_element(row, row + tokens);  // no overflow
+        float sum = 0.0f;
+        for (int j = 0; j < tokens; ++j) sum += row[j] = std::exp(row[j] - top);
+        const float inverse = 1.0f / sum;
+        for (int j = 0; j < tokens; ++j) row[j] *= inverse;
+      }
+    mixer.Apply(w, score.out, length, hidden, b, /*accumulate=*/true);
+  }
 
   // out [length, block.out] = ResidualBlock(x [length, block.in]); uses h and film.
   void RunBlock(int index, int t, float* x, int length, float* out) {
@@ -214,12 +352,16 @@ struct UnetForward::Impl {
     block.conv0.ApplyWindow(x, {in, 1, pad, length}, length, hidden, b);
     internal::GroupNorm(groups, length, block.norm0.gamma, block.norm0.beta, {hidden, n});
     internal::Mish({hidden, n});
-    const float* step = block.film_step.row(t).data();
-    const float* obs = film_obs[index].data();
-    for (int c = 0; c < 2 * b; ++c) film[c] = step[c] + obs[c];
-    for (int l = 0; l < length; ++l)
-      for (int c = 0; c < b; ++c)
-        hidden[l * b + c] = hidden[l * b + c] * film[c] + film[b + c];
+    if (net->config.conditioning == UnetConditioning::kCrossAttention) {
+      Attend(index, t, hidden, length);
+    } else {
+      const float* step = block.film_step.row(t).data();
+      const float* obs = film_obs[index].data();
+      for (int c = 0; c < 2 * b; ++c) film[c] = step[c] + obs[c];
+      for (int l = 0; l < length; ++l)
+        for (int c = 0; c < b; ++c)
+          hidden[l * b + c] = hidden[l * b + c] * film[c] + film[b + c];
+    }
     block.conv1.ApplyWindow(hidden, {b, 1, pad, length}, length, out, b);
     internal::GroupNorm(groups, length, block.norm1.gamma, block.norm1.beta, {out, n});
     internal::Mish({out, n});
@@ -242,17 +384,33 @@ UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
   const std::vector<int>& d = config.down_dims;
   const int levels = static_cast<int>(d.size()), e = config.step_embed_dim;
 
-  // The step features of every t: Mish(s(t)) = Mish(linear2(Mish(linear1(emb(t))))).
+  // The step features of every t: s(t) = linear2(Mish(linear1(emb(t)))), and Mish(s(t)).
   internal::RowMatrixXf emb(kNumTrainSteps, e);
   for (int t = 0; t < kNumTrainSteps; ++t)
     internal::SinusoidalEmbedding(t, {emb.row(t).data(), size_t(e)});
-  const internal::RowMatrixXf mish_step = internal::MishLinear(
+  const internal::RowMatrixXf step_feature = internal::Linear(
       weights, "step_encoder.linear2",
       internal::MishLinear(weights, "step_encoder.linear1", emb, 4 * e), e);
+  internal::RowMatrixXf mish_step = step_feature;
+  internal::Mish({mish_step.data(), size_t(mish_step.size())});
+  const bool attention = config.conditioning == UnetConditioning::kCrossAttention;
+  const int tokens = 1 + config.cond_tokens;  // cross-attention's memory
+  internal::RowMatrixXf step_tokens;          // m_0(t), row t
+  if (attention) {
+    step_tokens = internal::Linear(weights, "tokens.step", step_feature, config.token_dim);
+    if (config.cond_dim > 0) {
+      const int chunk = config.cond_dim / config.cond_tokens;
+      net->token_obs_w =
+          internal::GetMatrix(weights, "tokens.obs.weight", config.token_dim, chunk);
+      net->token_obs_b = internal::GetVector(weights, "tokens.obs.bias", config.token_dim);
+      net->token_position = internal::GetMatrix(weights, "tokens.position",
+                                                config.cond_tokens, config.token_dim);
+    }
+  }
 
   auto block = [&](const std::string& prefix, int in, int out) {
     net->blocks.push_back(
-        internal::GetBlock(weights, config, prefix, in, out, mish_step));
+        internal::GetBlock(weights, config, prefix, in, out, mish_step, step_tokens));
   };
   for (int i = 0; i < levels; ++i) {
     const std::string p = "down." + std::to_string(i);
@@ -284,9 +442,19 @@ UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
   m.net = net;
   int max_channels = config.action_dim;
   for (const internal::Block& b : net->blocks) {
-    m.film_obs.push_back(Eigen::VectorXf::Zero(2 * b.out));
+    if (attention) {
+      const int columns = config.attention_heads * tokens;
+      m.scores.push_back(internal::PackConv1d(std::vector<float>(size_t(columns) * b.out),
+                                              std::vector<float>(columns), b.out, 1));
+      m.mix.push_back(internal::PackConv1d(std::vector<float>(size_t(b.out) * columns),
+                                           std::span<const float>(b.attention.out_b.data(), b.out),
+                                           columns, 1));
+    } else {
+      m.film_obs.push_back(Eigen::VectorXf::Zero(2 * b.out));
+    }
     max_channels = std::max({max_channels, b.in, b.out});
   }
+  if (attention) m.attention.assign(size_t(config.horizon) * config.attention_heads * tokens, 0);
   m.margin = size_t(std::max(config.kernel_size / 2, 1)) * max_channels;
   const size_t size = 2 * m.margin + size_t(max_channels) * config.horizon;
   for (auto* v : {&m.a, &m.b, &m.h, &m.cat}) v->assign(size, 0.0f);
@@ -312,6 +480,11 @@ void UnetForward::SetCondition(std::span<const float> observation) {
   if (static_cast<int>(observation.size()) != config.cond_dim)
     throw internal::Error("UnetForward::SetCondition: observation has ",
                           observation.size(), " entries; cond_dim = ", config.cond_dim);
+  if (config.conditioning == UnetConditioning::kCrossAttention) {
+    impl_->SetMemory(observation);
+    impl_->condition_set = true;
+    return;
+  }
   std::copy(observation.begin(), observation.end(), impl_->mish_obs.begin());
   internal::Mish(impl_->mish_obs);
   const Eigen::Map<const Eigen::VectorXf> mish_obs(impl_->mish_obs.data(),

@@ -14,6 +14,14 @@
 // half W_s Mish(s(t)) + b is tabulated for every t at construction, the observation
 // half W_o Mish(obs) once per SetCondition. PredictNoise allocates nothing.
 //
+// With cross-attention, a head's score of memory token j at position l,
+// q_l . k_j / sqrt(d_h) = h_l . (W_q^T k_j) / sqrt(d_h) + b_q . k_j / sqrt(d_h), and the
+// output W_out o_l = sum_j w_lj (W_out v_j), are linear in h_l and in the softmax
+// weights: the vectors W_q^T k_j and W_out v_j are folded per token, for the step token
+// tabulated for every t at construction, for the observation tokens once per
+// SetCondition. Each block then runs two GEMMs of width heads x (1 + cond_tokens)
+// (12 by default) instead of two of b x b, and a softmax that subtracts its maximum.
+//
 //   UnetForward net(config, weights);   // throws naming a missing or misshapen weight
 //   net.SetCondition(obs);              // obs: config.cond_dim floats
 //   for (int t = 99; t >= 0; --t) {

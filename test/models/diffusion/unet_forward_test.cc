@@ -28,6 +28,13 @@ constexpr double kForwardTolerance = 1e-4;
 
 using Signal = std::vector<std::vector<double>>;  // [channel][position]
 
+// What the residual blocks see: c = [s(t), obs] for FiLM, the memory tokens m_j for
+// cross-attention.
+struct Cond {
+  std::vector<double> c;
+  std::vector<std::vector<double>> memory;
+};
+
 double MishOf(double x) { return x > 20.0 ? x : x * std::tanh(std::log1p(std::exp(x))); }
 
 // The network of unet_config.h, written for reading rather than speed.
@@ -48,8 +55,20 @@ class ReferenceUnet {
     }
     std::vector<double> hidden = Linear("step_encoder.linear1", emb);
     for (double& v : hidden) v = MishOf(v);
-    std::vector<double> cond = Linear("step_encoder.linear2", hidden);
-    cond.insert(cond.end(), obs.begin(), obs.end());
+    Cond cond;
+    cond.c = Linear("step_encoder.linear2", hidden);
+    if (c_.conditioning == UnetConditioning::kCrossAttention) {
+      cond.memory.push_back(Linear("tokens.step", cond.c));
+      for (int k = 0; k < c_.cond_tokens; ++k) {
+        const int chunk = c_.cond_dim / c_.cond_tokens;
+        const std::vector<double> o(obs.begin() + k * chunk, obs.begin() + (k + 1) * chunk);
+        std::vector<double> token = Linear("tokens.obs", o);
+        for (int i = 0; i < c_.token_dim; ++i)
+          token[i] += P("tokens.position").values[k * c_.token_dim + i];
+        cond.memory.push_back(token);
+      }
+    }
+    cond.c.insert(cond.c.end(), obs.begin(), obs.end());
 
     Signal s(c_.action_dim, std::vector<double>(c_.horizon));
     for (int l = 0; l < c_.horizon; ++l)
@@ -150,18 +169,53 @@ class ReferenceUnet {
     }
   }
 
-  Signal Res(const std::string& p, const Signal& x,
-             const std::vector<double>& cond) const {
+  // h + Attention(h, memory), per position, as unet_config.h writes it.
+  void Attend(const std::string& p, const std::vector<std::vector<double>>& memory,
+              Signal& h) const {
+    const int b = h.size(), length = h[0].size(), heads = c_.attention_heads;
+    const int dh = b / heads;
+    std::vector<std::vector<double>> k, v;
+    for (const auto& m : memory) {
+      k.push_back(Linear(p + ".key", m));
+      v.push_back(Linear(p + ".value", m));
+    }
+    for (int l = 0; l < length; ++l) {
+      std::vector<double> row(b);
+      for (int c = 0; c < b; ++c) row[c] = h[c][l];
+      const std::vector<double> q = Linear(p + ".query", row);
+      std::vector<double> o(b, 0.0);
+      for (int head = 0; head < heads; ++head) {
+        std::vector<double> score(memory.size());
+        double total = 0;
+        for (size_t j = 0; j < memory.size(); ++j) {
+          for (int d = head * dh; d < (head + 1) * dh; ++d) score[j] += q[d] * k[j][d];
+          score[j] = std::exp(score[j] / std::sqrt(dh));
+          total += score[j];
+        }
+        for (size_t j = 0; j < memory.size(); ++j)
+          for (int d = head * dh; d < (head + 1) * dh; ++d)
+            o[d] += score[j] / total * v[j][d];
+      }
+      const std::vector<double> out = Linear(p + ".out", o);
+      for (int c = 0; c < b; ++c) h[c][l] += out[c];
+    }
+  }
+
+  Signal Res(const std::string& p, const Signal& x, const Cond& cond) const {
     Signal h = Conv(p + ".conv0", x, 1);
     Norm(p + ".norm0", h);
     for (auto& row : h)
       for (double& v : row) v = MishOf(v);
-    std::vector<double> mish_cond(cond);
-    for (double& v : mish_cond) v = MishOf(v);
-    const std::vector<double> film = Linear(p + ".film", mish_cond);
     const int b = h.size();
-    for (int c = 0; c < b; ++c)
-      for (double& v : h[c]) v = film[c] * v + film[b + c];
+    if (c_.conditioning == UnetConditioning::kCrossAttention) {
+      Attend(p + ".attention", cond.memory, h);
+    } else {
+      std::vector<double> mish_cond(cond.c);
+      for (double& v : mish_cond) v = MishOf(v);
+      const std::vector<double> film = Linear(p + ".film", mish_cond);
+      for (int c = 0; c < b; ++c)
+        for (double& v : h[c]) v = film[c] * v + film[b + c];
+    }
     h = Conv(p + ".conv1", h, 1);
     Norm(p + ".norm1", h);
     for (auto& row : h)
@@ -270,6 +324,78 @@ TEST(UnetForwardTest, MatchesReferenceOnDefaultConfig) {
   UnetConfig config;
   config.cond_dim = 48;
   EXPECT_LT(ForwardError(config, 14), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, CrossAttentionMatchesReferenceOnSmallConfig) {
+  EXPECT_LT(ForwardError(SmallCrossAttentionConfig(), 21), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, CrossAttentionMatchesReferenceOnOtherShapes) {
+  UnetConfig one_head = SmallCrossAttentionConfig();  // tokens as wide as level 0
+  one_head.attention_heads = 1;
+  one_head.token_dim = 8;
+  one_head.cond_tokens = 3;
+  EXPECT_LT(ForwardError(one_head, 22), kForwardTolerance);
+  UnetConfig step_only = SmallCrossAttentionConfig();  // memory = the step token alone
+  step_only.cond_dim = 0;
+  step_only.cond_tokens = 0;
+  step_only.down_dims = {8, 12, 16};
+  step_only.attention_heads = 4;
+  EXPECT_LT(ForwardError(step_only, 23), kForwardTolerance);
+  UnetConfig many_tokens = SmallCrossAttentionConfig();  // 13 columns: two panels
+  many_tokens.cond_dim = 12;
+  many_tokens.cond_tokens = 12;
+  EXPECT_LT(ForwardError(many_tokens, 24), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, CrossAttentionMatchesReferenceOnDefaultConfig) {
+  UnetConfig config;
+  config.conditioning = UnetConditioning::kCrossAttention;
+  config.cond_dim = 56;  // 2 frames of 5 obstacles
+  config.cond_tokens = 2;
+  EXPECT_LT(ForwardError(config, 25), kForwardTolerance);
+}
+
+TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
+  const UnetConfig config = SmallCrossAttentionConfig();
+  UnetForward net(config, RandomUnetWeights(config, 8, 1.0f));
+  std::mt19937 rng(9);
+  const std::vector<float> obs1 = RandomVector(6, rng, 1.0f),
+                           obs2 = RandomVector(6, rng, 1.0f);
+  const std::vector<float> x = RandomVector(24, rng, 1.0f);
+  std::vector<float> first(24), again(24), other(24), copied(24), other_step(24);
+  net.SetCondition(obs1);
+  net.PredictNoise(17, x, first);
+  UnetForward copy = net;
+  net.PredictNoise(60, x, other_step);  // rewrites the step token's terms
+  net.SetCondition(obs2);
+  net.PredictNoise(17, x, other);
+  EXPECT_NE(first, other);
+  EXPECT_NE(first, other_step);
+  net.SetCondition(obs1);
+  net.PredictNoise(17, x, again);
+  copy.PredictNoise(17, x, copied);
+  EXPECT_EQ(first, again);
+  EXPECT_EQ(first, copied);
+}
+
+TEST(UnetForwardTest, CrossAttentionMissingParameterIsNamed) {
+  const UnetConfig config = SmallCrossAttentionConfig();
+  const TensorMap weights = RandomUnetWeights(config, 10, 1.0f);
+  for (const UnetParameter& p : UnetParameters(config)) {
+    TensorMap missing = weights;
+    missing.erase(p.name);
+    try {
+      UnetForward net(config, missing);
+      ADD_FAILURE() << "no error without " << p.name;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr("'" + p.name + "' is missing")) << e.what();
+    }
+  }
+  // A FiLM model's weights are not a cross-attention network's.
+  EXPECT_THAT([&] { UnetForward n(config, RandomUnetWeights(SmallUnetConfig(), 1, 1.0f)); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("'tokens.step.weight' is missing")));
 }
 
 TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
