@@ -6,7 +6,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <iomanip>
 #include <set>
+#include <sstream>
 
 #include "models/diffusion/unet_forward.h"
 #include "test/models/diffusion/unet_test_weights.h"
@@ -23,13 +25,29 @@ UnetConfig Default() {
   return c;
 }
 
-void ExpectAgreement(const UnetConfig& config, uint32_t seed) {
-  const TensorMap weights = RandomUnetWeights(config, seed, 1.0f);
+// The default network with cross-attention on the default encoder's observation: 2
+// frames of 28 floats, one token each.
+UnetConfig DefaultCrossAttention() {
+  UnetConfig c;
+  c.conditioning = UnetConditioning::kCrossAttention;
+  c.cond_dim = 56;
+  c.cond_tokens = 2;
+  return c;
+}
+
+// Max |torch - eigen| over a few steps and inputs; expects it below kAgreement x
+// max(1, max |torch|). On RandomUnetWeights, or with module_weights on the module's
+// own initialisation.
+double ExpectAgreement(const UnetConfig& config, uint32_t seed, bool module_weights = false) {
+  torch::manual_seed(seed);
   UnetModule net(config);
+  const TensorMap weights =
+      module_weights ? ExportWeights(*net) : RandomUnetWeights(config, seed, 1.0f);
   ImportWeights(weights, *net);
   UnetForward eigen(config, weights);
   torch::manual_seed(seed);
   const int n = config.horizon * config.action_dim;
+  double max_difference = 0.0;
   for (int t : {0, 9, 57, 99}) {
     const torch::Tensor x = torch::randn({1, config.horizon, config.action_dim});
     const torch::Tensor cond = torch::randn({1, config.cond_dim});
@@ -47,11 +65,14 @@ void ExpectAgreement(const UnetConfig& config, uint32_t seed) {
       scale = std::max(scale, std::abs(static_cast<double>(expected.data_ptr<float>()[i])));
     }
     EXPECT_LT(worst, kAgreement * std::max(1.0, scale)) << "t = " << t;
+    max_difference = std::max(max_difference, worst);
   }
+  return max_difference;
 }
 
 TEST(UnetModuleTest, ParameterNamesAreTheModelFilesContract) {
-  for (const UnetConfig& config : {SmallUnetConfig(), Default()}) {
+  for (const UnetConfig& config :
+       {SmallUnetConfig(), Default(), SmallCrossAttentionConfig(), DefaultCrossAttention()}) {
     UnetModule net(config);
     std::set<std::string> torch_names, header_names;
     for (const auto& p : net->named_parameters()) torch_names.insert(p.key());
@@ -62,6 +83,74 @@ TEST(UnetModuleTest, ParameterNamesAreTheModelFilesContract) {
 
 TEST(UnetModuleTest, EigenForwardMatchesLibTorchSmall) { ExpectAgreement(SmallUnetConfig(), 3); }
 TEST(UnetModuleTest, EigenForwardMatchesLibTorchDefault) { ExpectAgreement(Default(), 4); }
+
+// On the module's own initial weights (what training starts from) and on random ones
+// with non-zero biases everywhere; the measured difference is recorded in the XML.
+std::string Scientific(double x) {
+  std::ostringstream s;
+  s << std::scientific << std::setprecision(2) << x;
+  return s.str();
+}
+
+TEST(UnetModuleTest, CrossAttentionEigenForwardMatchesLibTorchSmall) {
+  RecordProperty("max_abs_difference_initial",
+                 Scientific(ExpectAgreement(SmallCrossAttentionConfig(), 5, true)));
+  RecordProperty("max_abs_difference_random",
+                 Scientific(ExpectAgreement(SmallCrossAttentionConfig(), 6)));
+}
+TEST(UnetModuleTest, CrossAttentionEigenForwardMatchesLibTorchDefault) {
+  RecordProperty("max_abs_difference_initial",
+                 Scientific(ExpectAgreement(DefaultCrossAttention(), 7, true)));
+  RecordProperty("max_abs_difference_random",
+                 Scientific(ExpectAgreement(DefaultCrossAttention(), 8)));
+}
+
+// CrossAttention is torch::nn::MultiheadAttention(channels, heads, kdim = vdim =
+// token_dim) with the weights moved over as unet_config.h says, whichever way that
+// module names them.
+void ExpectMultiheadAttention(int channels, int token_dim, int heads) {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(channels * 100 + token_dim);
+  CrossAttention mine(channels, token_dim, heads);
+  for (auto& p : mine->named_parameters()) p.value().uniform_(-0.5, 0.5);  // biases too
+  torch::nn::MultiheadAttention mha(
+      torch::nn::MultiheadAttentionOptions(channels, heads).kdim(token_dim).vdim(token_dim));
+  std::set<std::string> names;
+  for (const auto& p : mha->named_parameters()) names.insert(p.key());
+  const auto w = mine->named_parameters();
+  auto mha_p = mha->named_parameters();
+  if (token_dim == channels) {  // one packed projection
+    EXPECT_EQ(names, (std::set<std::string>{"in_proj_weight", "in_proj_bias",
+                                            "out_proj.weight", "out_proj.bias"}));
+    mha_p["in_proj_weight"].copy_(
+        torch::cat({w["query.weight"], w["key.weight"], w["value.weight"]}, 0));
+  } else {
+    EXPECT_EQ(names, (std::set<std::string>{"q_proj_weight", "k_proj_weight",
+                                            "v_proj_weight", "in_proj_bias",
+                                            "out_proj.weight", "out_proj.bias"}));
+    mha_p["q_proj_weight"].copy_(w["query.weight"]);
+    mha_p["k_proj_weight"].copy_(w["key.weight"]);
+    mha_p["v_proj_weight"].copy_(w["value.weight"]);
+  }
+  mha_p["in_proj_bias"].copy_(torch::cat({w["query.bias"], w["key.bias"], w["value.bias"]}));
+  mha_p["out_proj.weight"].copy_(w["out.weight"]);
+  mha_p["out_proj.bias"].copy_(w["out.bias"]);
+
+  const torch::Tensor h = torch::randn({2, channels, 5});         // [B, C, L]
+  const torch::Tensor memory = torch::randn({2, 3, token_dim});  // [B, tokens, T]
+  const torch::Tensor ours = mine->forward(h, memory);
+  // MultiheadAttention takes [sequence, batch, features].
+  const torch::Tensor kv = memory.transpose(0, 1);
+  const torch::Tensor theirs =
+      std::get<0>(mha->forward(h.permute({2, 0, 1}), kv, kv)).permute({1, 2, 0});
+  EXPECT_LT((ours - theirs).abs().max().item<double>(), kAgreement)
+      << channels << " channels, tokens of " << token_dim;
+}
+
+TEST(UnetModuleTest, CrossAttentionIsTorchMultiheadAttention) {
+  ExpectMultiheadAttention(16, 6, 2);   // q/k/v_proj_weight
+  ExpectMultiheadAttention(16, 16, 4);  // in_proj_weight: token_dim == channels
+}
 
 TEST(UnetModuleTest, ExportImportRoundTrip) {
   UnetModule a(SmallUnetConfig()), b(SmallUnetConfig());

@@ -22,18 +22,58 @@ std::string ShapeText(c10::IntArrayRef shape) {
 
 }  // namespace
 
-ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups)
-    : out_(out) {
+CrossAttentionImpl::CrossAttentionImpl(int channels, int token_dim, int heads)
+    : heads_(heads) {
+  query_ = register_module("query", nn::Linear(channels, channels));
+  key_ = register_module("key", nn::Linear(token_dim, channels));
+  value_ = register_module("value", nn::Linear(token_dim, channels));
+  out_ = register_module("out", nn::Linear(channels, channels));
+  // MultiheadAttention's initialisation: Xavier-uniform projections, zero biases.
+  torch::NoGradGuard no_grad;
+  for (nn::Linear* l : {&query_, &key_, &value_}) {
+    nn::init::xavier_uniform_((*l)->weight);
+    nn::init::zeros_((*l)->bias);
+  }
+  nn::init::zeros_(out_->bias);
+}
+
+torch::Tensor CrossAttentionImpl::forward(const torch::Tensor& h, const torch::Tensor& memory) {
+  const int64_t batch = h.size(0), channels = h.size(1), length = h.size(2);
+  const int64_t tokens = memory.size(1), head_dim = channels / heads_;
+  // [B, heads, rows, head_dim]
+  const torch::Tensor q =
+      query_(h.transpose(1, 2)).view({batch, length, heads_, head_dim}).transpose(1, 2);
+  const torch::Tensor k = key_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2);
+  const torch::Tensor v = value_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2);
+  const torch::Tensor w = torch::softmax(
+      torch::matmul(q, k.transpose(2, 3)) / std::sqrt(static_cast<double>(head_dim)), -1);
+  const torch::Tensor o = torch::matmul(w, v).transpose(1, 2).reshape({batch, length, channels});
+  return out_(o).transpose(1, 2);
+}
+
+ResidualBlockImpl::ResidualBlockImpl(const UnetConfig& config, int in, int out) : out_(out) {
+  const int kernel = config.kernel_size, groups = config.groups;
   conv0_ = register_module("conv0", SameConv(in, out, kernel));
   norm0_ = register_module("norm0", nn::GroupNorm(groups, out));
   conv1_ = register_module("conv1", SameConv(out, out, kernel));
   norm1_ = register_module("norm1", nn::GroupNorm(groups, out));
-  film_ = register_module("film", nn::Linear(cond_dim, 2 * out));
+  if (config.conditioning == UnetConditioning::kCrossAttention) {
+    attention_ = register_module(
+        "attention", CrossAttention(out, config.token_dim, config.attention_heads));
+  } else {
+    film_ = register_module("film",
+                            nn::Linear(config.step_embed_dim + config.cond_dim, 2 * out));
+  }
   if (in != out) residual_ = register_module("residual", nn::Conv1d(in, out, 1));
 }
 
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& cond) {
   torch::Tensor h = Mish(norm0_(conv0_(x)));
+  if (attention_) {
+    h = h + attention_(h, cond);
+    h = Mish(norm1_(conv1_(h)));
+    return h + (residual_ ? residual_(x) : x);
+  }
   const torch::Tensor film = film_(Mish(cond));  // [B, 2 out]
   const torch::Tensor scale = film.slice(1, 0, out_).unsqueeze(-1);
   const torch::Tensor bias = film.slice(1, out_, 2 * out_).unsqueeze(-1);
@@ -45,36 +85,49 @@ UnetModuleImpl::UnetModuleImpl(const UnetConfig& config) : config_(config) {
   std::string why;
   if (!config.IsValid(&why)) throw std::invalid_argument("UnetConfig: " + why);
   const int e = config.step_embed_dim, k = config.kernel_size, g = config.groups;
-  const int cond = e + config.cond_dim;
   const std::vector<int>& d = config.down_dims;
   const int levels = static_cast<int>(d.size());
+  auto block = [&](int in, int out) { return ResidualBlock(config, in, out); };
 
   auto step_encoder = register_module("step_encoder", std::make_shared<nn::Module>());
   step_linear1_ = step_encoder->register_module("linear1", nn::Linear(e, 4 * e));
   step_linear2_ = step_encoder->register_module("linear2", nn::Linear(4 * e, e));
+  if (config.conditioning == UnetConditioning::kCrossAttention) {
+    // Registered here, so a FiLM network draws its initial weights as it always has.
+    auto tokens = register_module("tokens", std::make_shared<nn::Module>());
+    token_step_ = tokens->register_module("step", nn::Linear(e, config.token_dim));
+    if (config.cond_dim > 0) {
+      token_obs_ = tokens->register_module(
+          "obs", nn::Linear(config.cond_dim / config.cond_tokens, config.token_dim));
+      // A transformer's learned position embedding: small, so tokens start apart by
+      // their content.
+      token_position_ = tokens->register_parameter(
+          "position", 0.02 * torch::randn({config.cond_tokens, config.token_dim}));
+    }
+  }
 
   auto down = register_module("down", std::make_shared<nn::Module>());
   for (int i = 0; i < levels; ++i) {
     auto level = down->register_module(std::to_string(i), std::make_shared<nn::Module>());
     auto res = level->register_module("res", std::make_shared<nn::Module>());
     const int in = i == 0 ? config.action_dim : d[i - 1];
-    down_res_.emplace_back(res->register_module("0", ResidualBlock(in, d[i], cond, k, g)),
-                           res->register_module("1", ResidualBlock(d[i], d[i], cond, k, g)));
+    down_res_.emplace_back(res->register_module("0", block(in, d[i])),
+                           res->register_module("1", block(d[i], d[i])));
     if (i < levels - 1)
       downsample_.push_back(level->register_module(
           "downsample", nn::Conv1d(nn::Conv1dOptions(d[i], d[i], 3).stride(2).padding(1))));
   }
   auto mid = register_module("mid", std::make_shared<nn::Module>());
-  mid0_ = mid->register_module("0", ResidualBlock(d.back(), d.back(), cond, k, g));
-  mid1_ = mid->register_module("1", ResidualBlock(d.back(), d.back(), cond, k, g));
+  mid0_ = mid->register_module("0", block(d.back(), d.back()));
+  mid1_ = mid->register_module("1", block(d.back(), d.back()));
 
   auto up = register_module("up", std::make_shared<nn::Module>());
   for (int ind = 0; ind < levels - 1; ++ind) {
     const int i = levels - 2 - ind;  // output level
     auto level = up->register_module(std::to_string(ind), std::make_shared<nn::Module>());
     auto res = level->register_module("res", std::make_shared<nn::Module>());
-    up_res_.emplace_back(res->register_module("0", ResidualBlock(2 * d[i + 1], d[i], cond, k, g)),
-                         res->register_module("1", ResidualBlock(d[i], d[i], cond, k, g)));
+    up_res_.emplace_back(res->register_module("0", block(2 * d[i + 1], d[i])),
+                         res->register_module("1", block(d[i], d[i])));
     upsample_.push_back(level->register_module(
         "upsample",
         nn::ConvTranspose1d(nn::ConvTranspose1dOptions(d[i], d[i], 4).stride(2).padding(1))));
@@ -95,9 +148,20 @@ torch::Tensor UnetModuleImpl::StepFeature(const torch::Tensor& steps) {
   return step_linear2_(Mish(step_linear1_(emb)));
 }
 
+torch::Tensor UnetModuleImpl::Memory(const torch::Tensor& step_feature,
+                                     const torch::Tensor& cond) {
+  const torch::Tensor step = token_step_(step_feature).unsqueeze(1);  // [B, 1, T]
+  if (!token_obs_) return step;
+  const int n = config_.cond_tokens;
+  const torch::Tensor chunks = cond.reshape({cond.size(0), n, config_.cond_dim / n});
+  return torch::cat({step, token_obs_(chunks) + token_position_}, 1);
+}
+
 torch::Tensor UnetModuleImpl::forward(const torch::Tensor& x, const torch::Tensor& steps,
                                       const torch::Tensor& cond) {
-  const torch::Tensor c = torch::cat({StepFeature(steps), cond}, 1);
+  const torch::Tensor c = config_.conditioning == UnetConditioning::kCrossAttention
+                              ? Memory(StepFeature(steps), cond)
+                              : torch::cat({StepFeature(steps), cond}, 1);
   torch::Tensor h = x.transpose(1, 2);  // [B, channels, horizon]
   std::vector<torch::Tensor> skips;
   for (size_t i = 0; i < down_res_.size(); ++i) {

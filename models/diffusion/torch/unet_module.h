@@ -14,16 +14,35 @@
 
 namespace glimpse {
 
+// Multi-head attention of every position of h to memory tokens (unet_config.h's
+// Attention(h, m)); torch::nn::MultiheadAttention(channels, heads, kdim = vdim =
+// token_dim) with its projections as the Linear layers query, key, value and out.
+class CrossAttentionImpl : public torch::nn::Module {
+ public:
+  CrossAttentionImpl(int channels, int token_dim, int heads);
+  // h [B, channels, length] (the convolutions' layout), memory [B, tokens, token_dim];
+  // returns [B, channels, length].
+  torch::Tensor forward(const torch::Tensor& h, const torch::Tensor& memory);
+
+ private:
+  int heads_;
+  torch::nn::Linear query_{nullptr}, key_{nullptr}, value_{nullptr}, out_{nullptr};
+};
+TORCH_MODULE(CrossAttention);
+
 class ResidualBlockImpl : public torch::nn::Module {
  public:
-  ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups);
+  ResidualBlockImpl(const UnetConfig& config, int in, int out);
+  // cond: c = [s(t), obs] [B, step_embed_dim + cond_dim] for FiLM, the memory tokens
+  // [B, tokens, token_dim] for cross-attention.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& cond);
 
  private:
   int out_;
   torch::nn::Conv1d conv0_{nullptr}, conv1_{nullptr}, residual_{nullptr};
   torch::nn::GroupNorm norm0_{nullptr}, norm1_{nullptr};
-  torch::nn::Linear film_{nullptr};
+  torch::nn::Linear film_{nullptr};      // FiLM only
+  CrossAttention attention_{nullptr};   // cross-attention only
 };
 TORCH_MODULE(ResidualBlock);
 
@@ -36,9 +55,13 @@ class UnetModuleImpl : public torch::nn::Module {
 
  private:
   torch::Tensor StepFeature(const torch::Tensor& steps);
+  // The memory tokens [B, 1 + cond_tokens, token_dim] (cross-attention).
+  torch::Tensor Memory(const torch::Tensor& step_feature, const torch::Tensor& cond);
 
   UnetConfig config_;
   torch::nn::Linear step_linear1_{nullptr}, step_linear2_{nullptr};
+  torch::nn::Linear token_step_{nullptr}, token_obs_{nullptr};  // cross-attention only
+  torch::Tensor token_position_;                                 // [cond_tokens, token_dim]
   std::vector<std::pair<ResidualBlock, ResidualBlock>> down_res_, up_res_;
   std::vector<torch::nn::Conv1d> downsample_;
   std::vector<torch::nn::ConvTranspose1d> upsample_;
