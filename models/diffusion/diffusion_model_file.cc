@@ -23,7 +23,13 @@ nlohmann::json HeaderJson(const DiffusionModel& m) {
   h["unet"] = {{"action_dim", m.unet.action_dim},   {"horizon", m.unet.horizon},
                {"cond_dim", m.unet.cond_dim},       {"down_dims", m.unet.down_dims},
                {"kernel_size", m.unet.kernel_size}, {"groups", m.unet.groups},
-               {"step_embed_dim", m.unet.step_embed_dim}};
+               {"step_embed_dim", m.unet.step_embed_dim},
+               {"conditioning", UnetConditioningName(m.unet.conditioning)}};
+  if (m.unet.conditioning == UnetConditioning::kCrossAttention) {
+    h["unet"]["attention_heads"] = m.unet.attention_heads;
+    h["unet"]["cond_tokens"] = m.unet.cond_tokens;
+    h["unet"]["token_dim"] = m.unet.token_dim;
+  }
   h["observation"] = {{"observation_steps", m.observation.observation_steps},
                       {"max_obstacles", m.observation.max_obstacles},
                       {"position_scale", m.observation.position_scale},
@@ -126,6 +132,16 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
     m.unet.kernel_size = u.at("kernel_size").get<int>();
     m.unet.groups = u.at("groups").get<int>();
     m.unet.step_embed_dim = u.at("step_embed_dim").get<int>();
+    // Absent in files written before cross-attention existed: those are FiLM.
+    const std::string conditioning = u.value("conditioning", std::string("film"));
+    if (!ParseUnetConditioning(conditioning, &m.unet.conditioning))
+      throw fail("unet.conditioning = '" + conditioning +
+                 "'; this build knows 'film' and 'cross_attention'");
+    if (m.unet.conditioning == UnetConditioning::kCrossAttention) {
+      m.unet.attention_heads = u.at("attention_heads").get<int>();
+      m.unet.cond_tokens = u.at("cond_tokens").get<int>();
+      m.unet.token_dim = u.at("token_dim").get<int>();
+    }
     const auto& o = h.at("observation");
     m.observation.observation_steps = o.at("observation_steps").get<int>();
     m.observation.max_obstacles = o.at("max_obstacles").get<int>();

@@ -11,6 +11,10 @@
 //   float32  the tensors' values, concatenated
 // A file of another version, of a shape its header does not describe, or cut short is
 // refused with an error naming the file and what is wrong.
+// "unet" holds the UnetConfig fields by name; "conditioning" ("film" or
+// "cross_attention", with "attention_heads", "cond_tokens" and "token_dim" for the
+// latter) came later within version 1: a file without it is FiLM, one naming another
+// conditioning is refused.
 #pragma once
 
 #include <string>

@@ -66,6 +66,58 @@ TEST_F(DiffusionModelFileTest, RoundTripIsExact) {
   }
 }
 
+TEST_F(DiffusionModelFileTest, CrossAttentionRoundTripIsExact) {
+  DiffusionModel m = SmallModel();
+  m.unet.conditioning = UnetConditioning::kCrossAttention;
+  m.unet.attention_heads = 2;
+  m.unet.cond_tokens = m.observation.observation_steps;
+  m.unet.token_dim = 6;
+  m.weights = RandomUnetWeights(m.unet, 8, 0.3f);
+  WriteDiffusionModel(Path("x.gdp"), m, false);
+  const DiffusionModel r = ReadDiffusionModel(Path("x.gdp"));
+  EXPECT_EQ(r.unet, m.unet);
+  EXPECT_EQ(r.unet.conditioning, UnetConditioning::kCrossAttention);
+  ASSERT_EQ(r.weights.size(), m.weights.size());
+  for (const auto& [name, t] : m.weights) EXPECT_EQ(r.weights.at(name).values, t.values) << name;
+}
+
+// `bytes` (a model file) with `from` in its JSON header replaced by `to`, and the
+// header's length field to match.
+std::string ReplaceInHeader(const std::string& bytes, const std::string& from,
+                            const std::string& to) {
+  uint64_t size = 0;
+  std::memcpy(&size, bytes.data() + 12, sizeof(size));
+  std::string header = bytes.substr(20, size);
+  const size_t at = header.find(from);
+  if (at == std::string::npos) return "(" + from + " is not in the header)";
+  header.replace(at, from.size(), to);
+  const uint64_t new_size = header.size();
+  std::string out = bytes.substr(0, 12);
+  out.append(reinterpret_cast<const char*>(&new_size), sizeof(new_size));
+  return out + header + bytes.substr(20 + size);
+}
+
+TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused) {
+  WriteDiffusionModel(Path("m.gdp"), SmallModel(), false);
+  const std::string good = Bytes(Path("m.gdp"));
+  const std::string field = R"("conditioning":"film",)";
+  // As written before the field existed.
+  Put(Path("old.gdp"), ReplaceInHeader(good, field, ""));
+  ASSERT_EQ(Bytes(Path("old.gdp")).find("conditioning"), std::string::npos);
+  const DiffusionModel r = ReadDiffusionModel(Path("old.gdp"));
+  EXPECT_EQ(r.unet.conditioning, UnetConditioning::kFilm);
+  EXPECT_EQ(r.unet, SmallModel().unet);
+
+  Put(Path("other.gdp"), ReplaceInHeader(good, field, R"("conditioning":"attn!",)"));
+  try {
+    ReadDiffusionModel(Path("other.gdp"));
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("other.gdp"));
+    EXPECT_THAT(e.what(), HasSubstr("unet.conditioning = 'attn!'"));
+  }
+}
+
 TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
   Put(Path("m.gdp"), "mine");
   EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallModel(), false), std::runtime_error);
