@@ -29,6 +29,10 @@ std::string OptionsFingerprint(const DiffusionPolicyTrainer::Options& o, int con
                   " horizon=" + std::to_string(o.unet.horizon) + " dims=";
   for (int d : o.unet.down_dims) s += std::to_string(d) + ",";
   s += " kernel=" + std::to_string(o.unet.kernel_size);
+  // Only for cross-attention, so a FiLM checkpoint made before it existed resumes.
+  if (o.unet.conditioning == UnetConditioning::kCrossAttention)
+    s += " cross_attention heads=" + std::to_string(o.unet.attention_heads) + " tokens=" +
+         std::to_string(o.unet.cond_tokens) + " token_dim=" + std::to_string(o.unet.token_dim);
   return s;
 }
 
@@ -116,6 +120,10 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
                                        : static_cast<int>(std::thread::hardware_concurrency()));
   UnetConfig config = o.unet;
   config.cond_dim = training.cond_dim;
+  // One memory token per observation frame unless the caller chose another split.
+  if (config.conditioning == UnetConditioning::kCrossAttention && config.cond_tokens == 0 &&
+      config.cond_dim > 0)
+    config.cond_tokens = o.observation.observation_steps;
 
   const ActionNormalizer normalizer = ActionNormalizer::Fit(training.actions, 3);
   const Tensors train = ToTensors(training, normalizer);

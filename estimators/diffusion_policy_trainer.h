@@ -29,7 +29,9 @@ namespace glimpse {
 class DiffusionPolicyTrainer {
  public:
   struct Options {
-    UnetConfig unet;                      // cond_dim is taken from the demonstrations
+    // cond_dim is taken from the demonstrations; cross-attention's cond_tokens = 0
+    // becomes observation.observation_steps (one memory token a frame).
+    UnetConfig unet;
     ObservationEncoderConfig observation;  // recorded in the model; must match the demos
     DiffusionPolicyConfig policy;
     int steps = 4000;             // optimiser steps

@@ -14,8 +14,9 @@ namespace glimpse::cli {
 
 void AddTrainPolicyCommand(CLI::App& app) {
   struct Args {
-    std::string data, out, checkpoint, down_dims = "64,128,256";
+    std::string data, out, checkpoint, down_dims = "64,128,256", conditioning = "film";
     int steps = 4000, batch_size = 256, threads = 0, stride = 4, horizon = 16, kernel = 5;
+    int attention_heads = UnetConfig{}.attention_heads, token_dim = UnetConfig{}.token_dim;
     int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
     double learning_rate = 5e-4, validation_fraction = 0.05;
     uint64_t seed = 1;
@@ -40,6 +41,12 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--executed-actions", args->executed, "actions executed per decision (default 8)");
   cmd->add_option("--down-dims", args->down_dims, "U-Net widths (default 64,128,256)");
   cmd->add_option("--kernel-size", args->kernel, "convolution kernel (default 5)");
+  cmd->add_option("--conditioning", args->conditioning,
+                  "film (default) or cross_attention: how the observations reach the U-Net");
+  cmd->add_option("--attention-heads", args->attention_heads,
+                  "cross_attention: heads; divides every --down-dims entry (default 4)");
+  cmd->add_option("--token-dim", args->token_dim,
+                  "cross_attention: width of the memory tokens (default 64)");
   cmd->add_option("--max-obstacles", args->max_obstacles,
                   "nearest detected obstacles encoded (default 5)");
   cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
@@ -73,6 +80,13 @@ void AddTrainPolicyCommand(CLI::App& app) {
     o.unet.down_dims.clear();
     for (const std::string& d : SplitList(args->down_dims)) o.unet.down_dims.push_back(std::stoi(d));
     o.unet.cond_dim = o.observation.cond_dim();
+    if (!ParseUnetConditioning(args->conditioning, &o.unet.conditioning))
+      throw std::invalid_argument("train-policy: --conditioning '" + args->conditioning +
+                                  "'; must be film or cross_attention");
+    o.unet.attention_heads = args->attention_heads;
+    o.unet.token_dim = args->token_dim;
+    if (o.unet.conditioning == UnetConditioning::kCrossAttention)
+      o.unet.cond_tokens = o.observation.observation_steps;  // one token a frame
     o.policy.action_stride = args->stride;
     o.policy.executed_actions = args->executed;
     o.policy.body_fixed_sensor = true;

@@ -273,6 +273,40 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   EXPECT_EQ(a, b);
 }
 
+// --conditioning cross_attention is recorded in the model file, and rollout runs the
+// network the file describes.
+TEST_F(CliTest, TrainPolicyWithCrossAttentionThenRollout) {
+  const fs::path model = dir_ / "attention.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+                            " --steps 20 --down-dims 16,32 --frame-step 8 --threads 1 --json" +
+                            " --conditioning cross_attention --attention-heads 2 --token-dim 8";
+  const CommandResult r = Glimpse(train);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_LT(j["validation_loss"].get<double>(), j["initial_validation_loss"].get<double>());
+  const std::string bytes = Slurp(model);
+  EXPECT_THAT(bytes, HasSubstr(R"("conditioning":"cross_attention")"));
+  EXPECT_THAT(bytes, HasSubstr(R"("attention_heads":2)"));
+  EXPECT_THAT(bytes, HasSubstr(R"("cond_tokens":2)"));  // one token per observation frame
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 1 --threads 1 --seed 3 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+  const auto k = nlohmann::json::parse(roll.out);
+  EXPECT_GE(k["goal_rate"].get<double>(), 0.0);
+  EXPECT_LE(k["goal_rate"].get<double>(), 1.0);
+
+  const fs::path never = dir_ / "never_attention.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " + never.string() +
+                             " --conditioning attention"),
+                     "--conditioning 'attention'");
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " + never.string() +
+                             " --conditioning cross_attention --attention-heads 3"),
+                     "attention_heads = 3");
+  EXPECT_FALSE(fs::exists(never));
+}
+
 TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   ExpectOneLineError(Glimpse("rollout --model " + (dir_ / "none.gdp").string()), "none.gdp");
   const fs::path junk = dir_ / "junk.gdp";

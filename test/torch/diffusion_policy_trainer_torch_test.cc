@@ -21,6 +21,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Validation loss after 300 steps of the tiny cross-attention network against its
+// initial value: measured at 0.105 (recorded as validation_loss_ratio); the bound
+// leaves room for other machines' rounding.
+constexpr double kCrossAttentionLossRatio = 0.3;
+
 struct TinyProblem {
   Demonstrations training, validation;
   DemonstrationOptions demo;
@@ -116,6 +121,32 @@ TEST(DiffusionPolicyTrainerTest, LossFallsAndThePolicyReproducesDemonstratedActi
   // The conditional is learned: a third of the trivial policy's error at most.
   EXPECT_LT(error, baseline / 3.0) << "learned " << error / count << ", trivial "
                                    << baseline / count << " per action";
+}
+
+TEST(DiffusionPolicyTrainerTest, CrossAttentionLossFallsAndTheModelRunsWithoutLibTorch) {
+  const TinyProblem& p = Problem();
+  DiffusionPolicyTrainer::Options o = TinyOptions(300);
+  o.unet.conditioning = UnetConditioning::kCrossAttention;
+  o.unet.attention_heads = 2;
+  o.unet.token_dim = 16;
+  DiffusionPolicyTrainer::Summary summary;
+  const DiffusionModel model = DiffusionPolicyTrainer(o).Train(p.training, p.validation, &summary);
+  RecordProperty("validation_loss_ratio",
+                 std::to_string(summary.validation_loss / summary.initial_validation_loss));
+  EXPECT_LT(summary.validation_loss, kCrossAttentionLossRatio * summary.initial_validation_loss);
+  // One memory token per observation frame, as the trainer resolves cond_tokens = 0.
+  EXPECT_EQ(model.unet.conditioning, UnetConditioning::kCrossAttention);
+  EXPECT_EQ(model.unet.cond_tokens, p.demo.observation.observation_steps);
+  EXPECT_EQ(model.weights.count("mid.0.film.weight"), 0u);
+  EXPECT_EQ(model.weights.count("tokens.position"), 1u);
+  std::string why;
+  EXPECT_TRUE(model.IsValid(&why)) << why;
+  // The Eigen forward pass takes the trained weights and gives finite noise.
+  UnetForward net(model.unet, model.weights);
+  net.SetCondition({p.training.conditions.data(), static_cast<size_t>(p.training.cond_dim)});
+  std::vector<float> x(model.unet.horizon * 3, 0.5f), eps(x.size());
+  net.PredictNoise(50, x, eps);
+  for (float v : eps) EXPECT_TRUE(std::isfinite(v));
 }
 
 TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne) {
