@@ -201,23 +201,30 @@ RowMatrixXf MishLinear(const TensorMap& w, const std::string& p, const RowMatrix
 }
 
 // The folded terms (struct Attention) of memory tokens m [r, T], row i of each output
-// for token i: u, vw [r, heads b], c [r, heads].
+// for token i: u, vw [r, heads b], c [r, heads]. A token at a time: matrix-vector
+// products, where Eigen's matrix product would first repack the weights for only 2
+// observation tokens (SetCondition 290 -> 206 us at the default size). About 2 b^2
+// multiply-adds a token: the price, once a decision, of the cheap forward passes.
 void AttentionTerms(const Attention& a, const RowMatrixXf& m, RowMatrixXf& u,
                     RowMatrixXf& c, RowMatrixXf& vw) {
   const int b = static_cast<int>(a.out_w.rows()), dh = a.head_dim;
-  RowMatrixXf k = m * a.key_w.transpose(), v = m * a.value_w.transpose();
-  k.rowwise() += a.key_b;
-  v.rowwise() += a.value_b;
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
   u.resize(m.rows(), a.heads * b);
   c.resize(m.rows(), a.heads);
   vw.resize(m.rows(), a.heads * b);
-  for (int h = 0; h < a.heads; ++h) {
-    const auto kh = k.middleCols(h * dh, dh);
-    u.middleCols(h * b, b).noalias() = scale * kh * a.query_w.middleRows(h * dh, dh);
-    c.col(h).noalias() = scale * kh * a.query_b.segment(h * dh, dh).transpose();
-    vw.middleCols(h * b, b).noalias() =
-        v.middleCols(h * dh, dh) * a.out_w.middleCols(h * dh, dh).transpose();
+  Eigen::RowVectorXf k(b), v(b);
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    k.noalias() = m.row(i) * a.key_w.transpose();
+    k += a.key_b;
+    v.noalias() = m.row(i) * a.value_w.transpose();
+    v += a.value_b;
+    for (int h = 0; h < a.heads; ++h) {
+      const auto kh = k.segment(h * dh, dh);
+      u.row(i).segment(h * b, b).noalias() = scale * kh * a.query_w.middleRows(h * dh, dh);
+      c(i, h) = scale * kh.dot(a.query_b.segment(h * dh, dh));
+      vw.row(i).segment(h * b, b).noalias() =
+          v.segment(h * dh, dh) * a.out_w.middleCols(h * dh, dh).transpose();
+    }
   }
 }
 
