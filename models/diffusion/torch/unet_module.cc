@@ -40,14 +40,18 @@ CrossAttentionImpl::CrossAttentionImpl(int channels, int token_dim, int heads)
 torch::Tensor CrossAttentionImpl::forward(const torch::Tensor& h, const torch::Tensor& memory) {
   const int64_t batch = h.size(0), channels = h.size(1), length = h.size(2);
   const int64_t tokens = memory.size(1), head_dim = channels / heads_;
-  // [B, heads, rows, head_dim]
+  // Broadcast products over [B, length, heads, tokens, head_dim] rather than matmul
+  // over B x heads matrices of a few tokens: with 3 tokens the batched matmul's
+  // per-matrix calls, not the arithmetic, dominated a training step.
   const torch::Tensor q =
-      query_(h.transpose(1, 2)).view({batch, length, heads_, head_dim}).transpose(1, 2);
-  const torch::Tensor k = key_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2);
-  const torch::Tensor v = value_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2);
+      query_(h.transpose(1, 2)).view({batch, length, heads_, 1, head_dim});
+  const torch::Tensor k =
+      key_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2).unsqueeze(1);
+  const torch::Tensor v =
+      value_(memory).view({batch, tokens, heads_, head_dim}).transpose(1, 2).unsqueeze(1);
   const torch::Tensor w = torch::softmax(
-      torch::matmul(q, k.transpose(2, 3)) / std::sqrt(static_cast<double>(head_dim)), -1);
-  const torch::Tensor o = torch::matmul(w, v).transpose(1, 2).reshape({batch, length, channels});
+      (q * k).sum(-1) / std::sqrt(static_cast<double>(head_dim)), -1);  // [B, L, heads, tokens]
+  const torch::Tensor o = (w.unsqueeze(-1) * v).sum(3).reshape({batch, length, channels});
   return out_(o).transpose(1, 2);
 }
 
