@@ -4,10 +4,14 @@
 //                        batch 1: encode, 20 forward passes, unnormalise (target < 10 ms)
 //   BM_Decision/ddim10   the same with 10 DDIM steps
 //   BM_Decision/ddpm100  the same with 100 DDPM steps
-//   BM_ForwardPass       one Eigen forward pass
+//   BM_Decision/hybrid_cross_attention  hybrid with the cross-attention conditioning
+//                        (4 heads, one 64-wide token a frame and one for the step)
+//   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
+//   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
 //   BM_TrainingStep      one AdamW step of LibTorch at batch 256 (threads as given by
-//                        --threads, default 2: the training default on this machine)
+//                        --threads, default 2: the training default on this machine;
+//                        and /cross_attention)
 // The weights are random: the cost does not depend on their values.
 //
 //   build/benchmarks/diffusion_policy_benchmark --benchmark_repetitions=5
@@ -23,9 +27,12 @@
 namespace glimpse {
 namespace {
 
-DiffusionModel DefaultModel() {
+DiffusionModel DefaultModel(UnetConditioning conditioning) {
   DiffusionModel m;
   m.unet.cond_dim = m.observation.cond_dim();
+  m.unet.conditioning = conditioning;
+  if (conditioning == UnetConditioning::kCrossAttention)
+    m.unet.cond_tokens = m.observation.observation_steps;
   m.normalizer = ActionNormalizer({-2, -2, -0.2}, {2, 2, 0.2});
   torch::manual_seed(1);
   UnetModule net(m.unet);
@@ -34,7 +41,12 @@ DiffusionModel DefaultModel() {
 }
 
 const DiffusionModel& Model() {
-  static const DiffusionModel model = DefaultModel();
+  static const DiffusionModel model = DefaultModel(UnetConditioning::kFilm);
+  return model;
+}
+
+const DiffusionModel& CrossAttentionModel() {
+  static const DiffusionModel model = DefaultModel(UnetConditioning::kCrossAttention);
   return model;
 }
 
@@ -48,9 +60,10 @@ std::vector<ObservationFrame> History() {
   return h;
 }
 
-void BM_Decision(benchmark::State& state, const std::string& sampler) {
+void BM_Decision(benchmark::State& state, const std::string& sampler,
+                 const DiffusionModel& (*model)()) {
   torch::set_num_threads(1);
-  DiffusionPolicy policy(Model(), sampler);
+  DiffusionPolicy policy(model(), sampler);
   const std::vector<ObservationFrame> history = History();
   std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
   std::mt19937 rng(1);
@@ -62,20 +75,40 @@ void BM_Decision(benchmark::State& state, const std::string& sampler) {
   }
   state.counters["passes"] = static_cast<double>(policy.plan().size());
 }
-BENCHMARK_CAPTURE(BM_Decision, hybrid, std::string("hybrid"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Decision, ddim10, std::string("ddim-10"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Decision, ddpm100, std::string("ddpm"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, hybrid, std::string("hybrid"), &Model)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, ddim10, std::string("ddim-10"), &Model)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, ddpm100, std::string("ddpm"), &Model)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, hybrid_cross_attention, std::string("hybrid"),
+                  &CrossAttentionModel)
+    ->Unit(benchmark::kMillisecond);
 
-void BM_ForwardPass(benchmark::State& state) {
-  UnetForward net(Model().unet, Model().weights);
-  std::vector<float> cond(Model().unet.cond_dim, 0.1f), x(48, 0.2f), eps(48);
+void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)()) {
+  UnetForward net(model().unet, model().weights);
+  std::vector<float> cond(model().unet.cond_dim, 0.1f), x(48, 0.2f), eps(48);
   net.SetCondition(cond);
   for (auto _ : state) {
     net.PredictNoise(50, x, eps);
     benchmark::DoNotOptimize(eps.data());
   }
 }
-BENCHMARK(BM_ForwardPass)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ForwardPass, film, &Model)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ForwardPass, cross_attention, &CrossAttentionModel)
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_SetCondition(benchmark::State& state, const DiffusionModel& (*model)()) {
+  UnetForward net(model().unet, model().weights);
+  std::vector<float> cond(model().unet.cond_dim, 0.1f);
+  for (auto _ : state) {
+    net.SetCondition(cond);
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK_CAPTURE(BM_SetCondition, film, &Model)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SetCondition, cross_attention, &CrossAttentionModel)
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_TorchForwardPass(benchmark::State& state) {
   torch::set_num_threads(1);
@@ -88,9 +121,9 @@ void BM_TorchForwardPass(benchmark::State& state) {
 }
 BENCHMARK(BM_TorchForwardPass)->Unit(benchmark::kMicrosecond);
 
-void BM_TrainingStep(benchmark::State& state) {
+void BM_TrainingStep(benchmark::State& state, const DiffusionModel& (*model)()) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
-  UnetModule net(Model().unet);
+  UnetModule net(model().unet);
   torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(1e-4));
   const torch::Tensor x = torch::randn({256, 16, 3}), cond = torch::randn({256, Model().unet.cond_dim});
   const torch::Tensor t = torch::randint(100, {256}, torch::kLong), eps = torch::randn({256, 16, 3});
@@ -101,7 +134,16 @@ void BM_TrainingStep(benchmark::State& state) {
     optimizer.step();
   }
 }
-BENCHMARK(BM_TrainingStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainingStep, film, &Model)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainingStep, cross_attention, &CrossAttentionModel)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace glimpse
