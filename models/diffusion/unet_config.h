@@ -18,8 +18,9 @@
 // With conditioning = kCrossAttention, c enters as n + 1 memory tokens of width
 // T = token_dim instead, computed once per forward (n = cond_tokens; obs split into n
 // equal chunks o_1..o_n, one an observation frame by default):
-//   m_0 = W_s s(t) + b_s,   m_k = W_o o_k + b_o + pos_k   (k = 1..n)
-// where s(t) is the step encoder's output (no Mish); and Res(a -> b) replaces FiLM by
+//   m_0 = W_s s(t) + b_s,   m_k = W_obs o_k + b_obs + pos_k   (k = 1..n)
+// where s(t) is the step encoder's output (no Mish) and pos_k row k - 1 of the learned
+// tokens.position; and Res(a -> b) replaces FiLM by
 // h <- h + Attention(h, m) after Conv1dBlock(a->b), each position's channels h_l a
 // query, H = attention_heads heads of d_h = b / H channels:
 //   q = W_q h_l + b_q,  k_j = W_k m_j + b_k,  v_j = W_v m_j + b_v          (width b)
