@@ -13,6 +13,7 @@ add_library(glimpse_models
   agent_model.cc
   diffusion/packed_gemm.cc
   diffusion/unet_forward.cc
+  diffusion/unet_layers.cc
   diffusion/action_normalizer.cc
   diffusion/diffusion_model_file.cc
   diffusion/diffusion_policy.cc

@@ -1,6 +1,6 @@
-// Tests for models/diffusion/unet_forward.h: the layers against hand-computed values,
-// and the whole network against a slow reference written from the layer definitions
-// (plain loops, double precision) on random weights.
+// Tests for models/diffusion/unet_forward.h and unet_layers.h: the layers against
+// hand-computed values, and the whole network against a slow reference written from
+// the layer definitions (plain loops, double precision) on random weights.
 #include "models/diffusion/unet_forward.h"
 
 #include <gmock/gmock.h>
@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "models/diffusion/unet_layers.h"
 #include "test/models/diffusion/unet_test_weights.h"
 
 namespace glimpse {
