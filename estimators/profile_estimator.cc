@@ -15,21 +15,56 @@ bool ProfileEstimator::Options::IsValid(std::string* why) const {
   return true;
 }
 
-double GoldenSectionMaximum(const std::function<double(double)>& f, double lo, double hi,
-                            double tolerance, int* evaluations) {
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double a = lo, b = hi, c = b - g * (b - a), d = a + g * (b - a);
-  double fc = f(c), fd = f(d);
-  *evaluations += 2;
-  while (b - a > tolerance) {
-    if (fc >= fd) {
-      b = d, d = c, fd = fc, c = b - g * (b - a), fc = f(c);
-    } else {
-      a = c, c = d, fc = fd, d = a + g * (b - a), fd = f(d);
+double BrentMaximum(const std::function<double(double)>& f, double lo, double hi,
+                    double tolerance, int* evaluations) {
+  // Brent (1973), "localmin", on -f: golden-section steps, replaced by the vertex of
+  // the parabola through the three best points when that falls well inside the
+  // bracket and moves less than half the step before last. The bracket [a, b] ends
+  // narrower than 4 tol, so x is within `tolerance` of the bracketed maximum.
+  const double golden = 0.5 * (3.0 - std::sqrt(5.0));
+  const double tol = 0.25 * tolerance;
+  double a = lo, b = hi;
+  double x = a + golden * (b - a), w = x, v = x;
+  double fx = -f(x), fw = fx, fv = fx;
+  ++*evaluations;
+  double d = 0.0, e = 0.0;
+  while (true) {
+    const double m = 0.5 * (a + b);
+    if (std::abs(x - m) <= 2.0 * tol - 0.5 * (b - a)) break;
+    bool parabolic = false;
+    if (std::abs(e) > tol) {
+      double r = (x - w) * (fx - fv), q = (x - v) * (fx - fw), p = (x - v) * q - (x - w) * r;
+      q = 2.0 * (q - r);
+      if (q > 0.0) p = -p;
+      q = std::abs(q);
+      if (std::abs(p) < std::abs(0.5 * q * e) && p > q * (a - x) && p < q * (b - x)) {
+        e = d;
+        d = p / q;
+        const double u = x + d;
+        if (u - a < 2.0 * tol || b - u < 2.0 * tol) d = x < m ? tol : -tol;
+        parabolic = true;
+      }
     }
+    if (!parabolic) {
+      e = (x < m ? b : a) - x;
+      d = golden * e;
+    }
+    const double u = std::abs(d) >= tol ? x + d : x + (d > 0.0 ? tol : -tol);
+    const double fu = -f(u);
     ++*evaluations;
+    if (fu <= fx) {
+      (u < x ? b : a) = x;
+      v = w, fv = fw, w = x, fw = fx, x = u, fx = fu;
+    } else {
+      (u < x ? a : b) = u;
+      if (fu <= fw || w == x) {
+        v = w, fv = fw, w = u, fw = fu;
+      } else if (fu <= fv || v == x || v == w) {
+        v = u, fv = fu;
+      }
+    }
   }
-  return fc >= fd ? c : d;
+  return x;
 }
 
 EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
@@ -92,8 +127,8 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
           p[i] = v;
           return problem.objective(p).value;
         };
-        x[i] = GoldenSectionMaximum(f, lo, hi, options_.golden_tolerance * width,
-                                    &summary.evaluations);
+        x[i] = BrentMaximum(f, lo, hi, options_.golden_tolerance * width,
+                            &summary.evaluations);
       }
       moved = std::max(moved, std::abs(x[i] - before) / width);
     }

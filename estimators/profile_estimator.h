@@ -3,7 +3,7 @@
 // Each sweep visits the estimated parameters in turn. A parameter with a membership
 // threshold (r_obs, theta_obs of the cone) is set to the midpoint of the best piece of
 // its exact profile (inference/profile_likelihood.h) with the others held; any other
-// parameter (p_obs, on which the likelihood is smooth) is maximised by golden-section
+// parameter (p_obs, on which the likelihood is smooth) is maximised by Brent's line
 // search. After each sweep a Hooke-Jeeves pattern move repeats the sweep's
 // displacement if that pays; when a sweep moves nothing, diagonal probes (every sign
 // combination at 1e-3 .. 1e-6 of the widths) look for the ridge that couples r_obs and
@@ -21,7 +21,7 @@ class ProfileEstimator final : public Estimator {
   struct Options {
     int max_sweeps = 20;
     double tolerance = 1e-9;          // of the bound width
-    double golden_tolerance = 1e-7;   // of the bound width, for smooth parameters
+    double golden_tolerance = 1e-7;   // of the bound width: the line search's, for smooth parameters
     bool IsValid(std::string* why) const;
   };
 
@@ -39,9 +39,11 @@ class ProfileEstimator final : public Estimator {
   Options options_;
 };
 
-// Golden-section maximisation of f on [lo, hi] to `tolerance` (absolute); counts
-// evaluations into *evaluations.
-double GoldenSectionMaximum(const std::function<double(double)>& f, double lo, double hi,
-                            double tolerance, int* evaluations);
+// Brent's method (golden section with parabolic steps) for the maximum of f on
+// [lo, hi], to `tolerance` (absolute) for a unimodal f; counts evaluations into
+// *evaluations. On a smooth maximum it needs a few evaluations per digit where golden
+// section alone needs five (the p_obs line searches of the sweeps).
+double BrentMaximum(const std::function<double(double)>& f, double lo, double hi,
+                    double tolerance, int* evaluations);
 
 }  // namespace glimpse

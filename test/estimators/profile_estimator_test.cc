@@ -1,6 +1,6 @@
 // Tests for estimators/profile_estimator.h: recovery of a small simulated dataset's
 // cone and p_obs by exact coordinate sweeps started near the truth, the invariants of
-// the sweep over several datasets, GoldenSectionMaximum, and option validation.
+// the sweep over several datasets, BrentMaximum, and option validation.
 #include "estimators/profile_estimator.h"
 
 #include <gmock/gmock.h>
@@ -151,9 +151,9 @@ TEST(ProfileEstimatorTest, RespectsTheEvaluationBudget) {
 }
 
 // ---------------------------------------------------------------------------------
-// GoldenSectionMaximum.
+// BrentMaximum.
 
-TEST(GoldenSectionMaximumTest, FindsTheMaximumOfAConcaveFunction) {
+TEST(BrentMaximumTest, FindsTheMaximumOfASmoothFunctionInFewEvaluations) {
   int evaluations = 0;
   const auto f = [&](double x) { return -(x - 1.234) * (x - 1.234) + 0.1 * std::sin(x); };
   // The maximiser of f: f'(x) = -2 (x - 1.234) + 0.1 cos x = 0, by Newton.
@@ -161,7 +161,7 @@ TEST(GoldenSectionMaximumTest, FindsTheMaximumOfAConcaveFunction) {
   for (int k = 0; k < 50; ++k)
     x_star -= (-2.0 * (x_star - 1.234) + 0.1 * std::cos(x_star)) / (-2.0 - 0.1 * std::sin(x_star));
   int counted = 0;
-  const double x = GoldenSectionMaximum(
+  const double x = BrentMaximum(
       [&](double v) {
         ++counted;
         return f(v);
@@ -169,28 +169,33 @@ TEST(GoldenSectionMaximumTest, FindsTheMaximumOfAConcaveFunction) {
       -3.0, 5.0, kGoldenTolerance, &evaluations);
   EXPECT_NEAR(x, x_star, kGoldenTolerance);
   EXPECT_EQ(evaluations, counted);  // every call is counted
-  // Golden section shrinks the bracket by 0.618 per evaluation.
-  const int expected = 2 + static_cast<int>(std::ceil(std::log(8.0 / kGoldenTolerance) /
-                                                      std::log(0.5 * (1.0 + std::sqrt(5.0)))));
-  EXPECT_NEAR(evaluations, expected, 2);
+  // Golden section alone would shrink the bracket by 0.618 per evaluation; the
+  // parabolic steps converge superlinearly on a smooth maximum.
+  const int golden = 2 + static_cast<int>(std::ceil(std::log(8.0 / kGoldenTolerance) /
+                                                    std::log(0.5 * (1.0 + std::sqrt(5.0)))));
+  EXPECT_LT(evaluations, golden / 2) << "golden section: " << golden;
 }
 
-TEST(GoldenSectionMaximumTest, AddsToTheCounterAndHandlesMaximaAtTheBounds) {
+TEST(BrentMaximumTest, AddsToTheCounterAndHandlesMaximaAtTheBounds) {
   int evaluations = 10;
-  const double hi = GoldenSectionMaximum([](double v) { return v; }, 0.0, 1.0, kGoldenTolerance,
-                                         &evaluations);
+  const double hi =
+      BrentMaximum([](double v) { return v; }, 0.0, 1.0, kGoldenTolerance, &evaluations);
   EXPECT_NEAR(hi, 1.0, kGoldenTolerance);
   EXPECT_GT(evaluations, 10 + 2);
   int more = 0;
-  const double lo = GoldenSectionMaximum([](double v) { return -v; }, 0.0, 1.0, kGoldenTolerance,
-                                         &more);
+  const double lo = BrentMaximum([](double v) { return -v; }, 0.0, 1.0, kGoldenTolerance, &more);
   EXPECT_NEAR(lo, 0.0, kGoldenTolerance);
-  // A tolerance wider than the bracket: the better of the two interior points.
+  // A kink the parabolas cannot fit: golden steps still close the bracket on it.
+  int kinked = 0;
+  const double k = BrentMaximum([](double v) { return -std::abs(v - 0.3); }, 0.0, 1.0,
+                                kGoldenTolerance, &kinked);
+  EXPECT_NEAR(k, 0.3, kGoldenTolerance);
+  // A tolerance wider than the bracket: the first point, golden ratio into it.
   int few = 0;
-  const double coarse = GoldenSectionMaximum([](double v) { return -(v - 0.9) * (v - 0.9); },
-                                             0.0, 1.0, 2.0, &few);
-  EXPECT_EQ(few, 2);
-  EXPECT_NEAR(coarse, 0.618, 1e-3);
+  const double coarse = BrentMaximum([](double v) { return -(v - 0.9) * (v - 0.9); }, 0.0,
+                                     1.0, 4.0, &few);
+  EXPECT_EQ(few, 1);
+  EXPECT_NEAR(coarse, 0.382, 1e-3);
 }
 
 // ---------------------------------------------------------------------------------
