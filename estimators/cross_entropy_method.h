@@ -5,9 +5,12 @@
 // incumbent elites (elitism: on a step-shaped likelihood a lucky plateau must not be
 // forgotten), and moves the distribution to the elites' mean and standard deviation,
 // smoothed: mean <- a mean_elite + (1 - a) mean, std <- a std_elite + (1 - a) std, with
-// std_k floored at min_std_fraction of the bound width. It stops when every std_k is
-// below tolerance x width (converged), when the best value has not improved by more
-// than improvement_tolerance for `patience` iterations, or on the budget. The estimate
+// std_k floored at min_std_fraction of the bound width and at the distance mean_k just
+// moved (drift_floor: the elites of a narrow distribution sit on its leading side, so
+// the mean moves about one std an iteration, and a std shrinking meanwhile would freeze
+// it on a slope). It stops when every std_k is below tolerance x width (converged),
+// when the best value has not improved by more than improvement_tolerance for
+// `patience` iterations, or on the budget. The estimate
 // is the best point evaluated: the objective is exact (or uses common random numbers),
 // so the best observation is not a lucky draw of noise.
 //
@@ -38,8 +41,8 @@ class CrossEntropyMethod final : public Estimator {
     // cliff on the small-cone side, and a std that collapses as fast as the mean moves
     // stalls short of the edge in the less sensitive coordinate.
     double std_smoothing = 0.5;
-    // Floor each std_k at the distance its mean moved in the iteration (see the file
-    // comment): convergence needs the mean to have stopped, not just the std to shrink.
+    // Floor each std_k at the distance its mean moved in the iteration (see above):
+    // convergence needs the mean to have stopped, not just the std to shrink.
     bool drift_floor = true;
 
     bool IsValid(std::string* why) const;
