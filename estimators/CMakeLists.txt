@@ -1,6 +1,8 @@
 # estimators: CEM (and more), behind one interface.
 add_library(glimpse_estimators
   bayesian_optimization.cc
+  expected_improvement.cc
+  trust_region.cc
   bootstrap.cc
   ceres_refinement.cc
   chained_estimator.cc

@@ -9,17 +9,13 @@
 #include <utility>
 #include <vector>
 
+#include "estimators/expected_improvement.h"
+#include "estimators/trust_region.h"
+
 namespace glimpse {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kSqrt2 = 1.41421356237309504880;
-constexpr double kHalfLog2Pi = 0.91893853320467274178;  // log(2 pi) / 2
-constexpr double kSqrtHalfPi = 1.25331413731550025121;  // sqrt(pi / 2)
-// Below z = -kSeriesThreshold the EI factor uses the asymptotic series; there its
-// terms shrink by (2k + 1) / z^2 <= 1 / 40 each, so kSeriesTerms reach 1e-16.
-constexpr double kSeriesThreshold = 25.0;
-constexpr int kSeriesTerms = 12;
 
 // Addresses (the "trajectory" field) of the estimator's draws in the kEstimator stream;
 // the GP's starts use their own (gaussian_process.cc).
@@ -83,41 +79,6 @@ std::string Format(const char* format, double a, double b = 0.0) {
 
 namespace internal {
 
-double LogExpectedImprovementFactor(double z) {
-  if (std::isnan(z)) return z;
-  if (z > -1.0) {
-    const double cdf = 0.5 * std::erfc(-z / kSqrt2);
-    const double pdf = std::exp(-0.5 * z * z - kHalfLog2Pi);
-    return std::log(z * cdf + pdf);
-  }
-  // z Phi(z) + phi(z) = phi(z) (1 - t R(t)), t = -z, R(t) = Phi(-t) / phi(t) (Mills).
-  const double t = -z;
-  double log_one_minus_tr;
-  if (t <= kSeriesThreshold) {
-    const double x = t / kSqrt2;
-    const double mills = kSqrtHalfPi * std::exp(x * x) * std::erfc(x);  // erfcx form
-    log_one_minus_tr = std::log1p(-t * mills);
-  } else {
-    // 1 - t R(t) = 1/t^2 - 3/t^4 + 15/t^6 - ... = (1/t^2)(1 - 3/t^2 + 15/t^4 - ...).
-    const double inv_t2 = 1.0 / (t * t);
-    double sum = 0.0, term = 1.0;
-    for (int k = 1; k <= kSeriesTerms; ++k) {
-      sum += term;
-      term *= -(2.0 * k + 1.0) * inv_t2;
-    }
-    log_one_minus_tr = -2.0 * std::log(t) + std::log(sum);
-  }
-  return -0.5 * z * z - kHalfLog2Pi + log_one_minus_tr;
-}
-
-double LogExpectedImprovement(double mean, double sd, double incumbent) {
-  if (!(sd > 0.0)) {
-    const double gain = mean - incumbent;
-    return gain > 0.0 ? std::log(gain) : -kInf;
-  }
-  return std::log(sd) + LogExpectedImprovementFactor((mean - incumbent) / sd);
-}
-
 Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_t block,
                                int m, int d) {
   Eigen::MatrixXd u(m, d);
@@ -136,61 +97,6 @@ Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_
     }
   }
   return u;
-}
-
-std::vector<int> NearbyPoints(const std::vector<Eigen::VectorXd>& points,
-                              const Eigen::VectorXd& centre, const Eigen::VectorXd& box_lo,
-                              const Eigen::VectorXd& box_width, double fit_factor,
-                              int min_points, int max_points) {
-  // Distance from the centre in the max norm, in units of the box's half-widths
-  // (each side's own, the box being clipped to the unit box).
-  const int n = static_cast<int>(points.size()), d = static_cast<int>(centre.size());
-  std::vector<std::pair<double, int>> order(n);
-  for (int i = 0; i < n; ++i) {
-    double r = 0.0;
-    for (int k = 0; k < d; ++k) {
-      const double delta = points[i](k) - centre(k);
-      const double half = delta < 0.0 ? centre(k) - box_lo(k)
-                                      : box_lo(k) + box_width(k) - centre(k);
-      r = std::max(r, half > 0.0 ? std::abs(delta) / half : (delta == 0.0 ? 0.0 : kInf));
-    }
-    order[i] = {r, i};
-  }
-  std::sort(order.begin(), order.end());  // ties by index: the same run on any machine
-  int count = 0;
-  while (count < n && order[count].first <= fit_factor) ++count;
-  count = std::min(std::max(count, std::min(min_points, n)), std::min(max_points, n));
-  std::vector<int> used(count);
-  for (int r = 0; r < count; ++r) used[r] = order[r].second;
-  std::sort(used.begin(), used.end());
-  return used;
-}
-
-TrustRegion::TrustRegion(const BayesianOptimization::Options& o, int dim)
-    : length_(o.trust_region_initial_length),
-      min_length_(o.trust_region_min_length),
-      max_length_(o.trust_region_max_length),
-      success_tolerance_(o.trust_region_success_tolerance),
-      failure_tolerance_(o.trust_region_failure_tolerance > 0
-                             ? o.trust_region_failure_tolerance
-                             : std::max(4, dim)) {}
-
-void TrustRegion::Record(bool success) {
-  if (success) {
-    failures_ = 0;
-    if (++successes_ >= success_tolerance_) {
-      successes_ = 0;
-      if (length_ < max_length_) ++doublings_;
-      length_ = std::min(2.0 * length_, max_length_);
-    }
-  } else {
-    successes_ = 0;
-    if (++failures_ >= failure_tolerance_) {
-      failures_ = 0;
-      ++halvings_;
-      length_ *= 0.5;
-    }
-  }
 }
 
 std::optional<Proposal> ProposeNext(const BayesianOptimization::Options& o,

@@ -158,47 +158,9 @@ class BayesianOptimization final : public Estimator {
 
 namespace internal {
 
-// log(z Phi(z) + phi(z)) for every finite z, without underflow or cancellation:
-// directly for z > -1, by the scaled complementary error function for -25 <= z <= -1,
-// and by the asymptotic series 1 - |z| Phi(z) / phi(z) = sum_k (-1)^(k+1) (2k-1)!! /
-// z^(2k) below (Ament et al. 2023, "Unexpected improvements to expected improvement").
-double LogExpectedImprovementFactor(double z);
-
-// log E[max(f - incumbent, 0)] for f ~ N(mean, sd^2): log sd + the factor at
-// z = (mean - incumbent) / sd; log(max(mean - incumbent, 0)) when sd = 0.
-double LogExpectedImprovement(double mean, double sd, double incumbent);
-
 // m points of a Latin hypercube in [0, 1]^d (one per row), addressed by (stream, block).
 Eigen::MatrixXd LatinHypercube(const RandomStream& rng, uint32_t stream, uint32_t block,
                                int m, int d);
-
-// The trust region's edge (TuRBO's rule): after trust_region_success_tolerance
-// successes in a row it doubles (capped at trust_region_max_length), after
-// failure_tolerance failures in a row it halves; either resets both counts.
-class TrustRegion {
- public:
-  TrustRegion(const BayesianOptimization::Options& options, int dim);
-  void Record(bool success);  // one evaluation: did it beat the best observation?
-  double length() const { return length_; }
-  bool collapsed() const { return length_ < min_length_; }
-  int halvings() const { return halvings_; }
-  int doublings() const { return doublings_; }
-  int failure_tolerance() const { return failure_tolerance_; }
-
- private:
-  double length_, min_length_, max_length_;
-  int success_tolerance_, failure_tolerance_;
-  int successes_ = 0, failures_ = 0, halvings_ = 0, doublings_ = 0;
-};
-
-// The indices (ascending) of the points the trust region's GP sees: those within
-// fit_factor x the box's half-widths of its centre (max norm; each side of the box its
-// own half-width, the box being clipped to the unit box), the nearest max_points of
-// them, and at least the nearest min_points wherever they are.
-std::vector<int> NearbyPoints(const std::vector<Eigen::VectorXd>& points,
-                              const Eigen::VectorXd& centre, const Eigen::VectorXd& box_lo,
-                              const Eigen::VectorXd& box_width, double fit_factor,
-                              int min_points, int max_points);
 
 struct Proposal {
   Eigen::VectorXd next;              // where to evaluate, unit box

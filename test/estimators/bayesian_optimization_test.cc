@@ -1,8 +1,6 @@
-// Tests for estimators/bayesian_optimization.h: log EI against the direct formula (and
-// a long-double reference where the direct one underflows), BO finds the maxima of 1-D
-// and 2-D test functions within a small budget, the trust region's edge rule on a
-// hand-made sequence and the points its GP sees, the corner of a sharp asymmetric
-// step objective recovered to a stated tolerance, the same seed gives the same run, the
+// Tests for estimators/bayesian_optimization.h: BO finds the maxima of 1-D and 2-D
+// test functions within a small budget, the corner of a sharp asymmetric step
+// objective recovered to a stated tolerance, the same seed gives the same run, the
 // options name their faults, the paper preset, the budget and the stopping reasons.
 #include "estimators/bayesian_optimization.h"
 
@@ -20,9 +18,6 @@ namespace {
 using ::testing::HasSubstr;
 
 constexpr double kPi = 3.14159265358979323846;
-// log EI against the direct double formula where that is accurate (z >= -12 loses at
-// most ~3 digits to cancellation), and against long double everywhere.
-constexpr double kLogEiTolerance = 1e-9;
 // Optimisation tolerances, as fractions of the box width and in objective units. Over
 // seeds 1-20 the worst errors seen were 1.2e-7 (1-D value, <= 29 evaluations) and
 // 7e-5 (Branin value, <= 40 evaluations).
@@ -31,72 +26,6 @@ constexpr double kValueTolerance1d = 1e-4;
 constexpr double kBraninValueTolerance = 1e-3;
 constexpr double kBraninLocationTolerance = 0.01;  // of the box width
 constexpr int kSmallBudget = 40;
-
-double DirectLogEi(double mean, double sd, double incumbent) {
-  const double z = (mean - incumbent) / sd;
-  const double cdf = 0.5 * std::erfc(-z / std::sqrt(2.0));
-  const double pdf = std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi);
-  return std::log(sd * (z * cdf + pdf));
-}
-
-// log(z Phi(z) + phi(z)) in long double: 64-bit mantissa, exponent to 1e-4932, so the
-// direct formula keeps ~12 digits down to z = -40 (the cancellation costs ~z^2).
-double LongDoubleLogFactor(double z_in) {
-  const long double z = z_in;
-  const long double cdf = 0.5L * std::erfc(-z / std::sqrt(2.0L));
-  const long double pdf =
-      std::exp(-0.5L * z * z) / std::sqrt(2.0L * 3.14159265358979323846L);
-  return static_cast<double>(std::log(z * cdf + pdf));
-}
-
-TEST(LogExpectedImprovementTest, EqualsTheDirectFormulaWhereThatIsAccurate) {
-  for (double z = -12.0; z <= 6.0; z += 0.125)
-    for (double sd : {0.01, 1.0, 30.0}) {
-      const double mean = 2.0 + z * sd;
-      EXPECT_NEAR(internal::LogExpectedImprovement(mean, sd, 2.0),
-                  DirectLogEi(mean, sd, 2.0),
-                  kLogEiTolerance * std::max(1.0, std::abs(DirectLogEi(mean, sd, 2.0))))
-          << "z = " << z << ", sd = " << sd;
-    }
-}
-
-TEST(LogExpectedImprovementTest, StaysFiniteAndAccurateFarBelowTheIncumbent) {
-  // The direct double formula underflows to log(0) = -inf by z = -40.
-  EXPECT_EQ(DirectLogEi(-40.0, 1.0, 0.0), -std::numeric_limits<double>::infinity());
-  const double at40 = internal::LogExpectedImprovementFactor(-40.0);
-  EXPECT_TRUE(std::isfinite(at40));
-  // Leading asymptotics: -z^2/2 - log(2 pi)/2 - 2 log|z| (+ log(1 - 3/z^2 + ...)).
-  EXPECT_NEAR(at40, -800.0 - 0.5 * std::log(2.0 * kPi) - 2.0 * std::log(40.0), 2e-3);
-  if constexpr (std::numeric_limits<long double>::digits >= 64) {
-    for (double z = -40.0; z <= -1.0; z += 0.25)
-      EXPECT_NEAR(internal::LogExpectedImprovementFactor(z), LongDoubleLogFactor(z),
-                  kLogEiTolerance * std::abs(LongDoubleLogFactor(z)))
-          << "z = " << z;
-  }
-  EXPECT_TRUE(std::isfinite(internal::LogExpectedImprovementFactor(-1e3)));
-  EXPECT_TRUE(std::isfinite(internal::LogExpectedImprovement(-1e6, 1.0, 0.0)));
-}
-
-TEST(LogExpectedImprovementTest, IsContinuousAndIncreasingAcrossTheBranches) {
-  for (double edge : {-1.0, -25.0}) {
-    const double below = internal::LogExpectedImprovementFactor(edge - 1e-9);
-    const double above = internal::LogExpectedImprovementFactor(edge + 1e-9);
-    EXPECT_NEAR(below, above, 1e-7) << "at z = " << edge;
-    EXPECT_LT(below, above);
-  }
-  double previous = -std::numeric_limits<double>::infinity();
-  for (double z = -60.0; z <= 10.0; z += 0.01) {
-    const double v = internal::LogExpectedImprovementFactor(z);
-    ASSERT_GT(v, previous) << "z = " << z;
-    previous = v;
-  }
-}
-
-TEST(LogExpectedImprovementTest, ZeroSpreadIsThePlainImprovement) {
-  EXPECT_DOUBLE_EQ(internal::LogExpectedImprovement(3.0, 0.0, 1.0), std::log(2.0));
-  EXPECT_EQ(internal::LogExpectedImprovement(1.0, 0.0, 3.0),
-            -std::numeric_limits<double>::infinity());
-}
 
 TEST(LatinHypercubeTest, OnePointPerStratumInEveryDimension) {
   const RandomStream rng(5, RandomStream::Purpose::kEstimator);
@@ -231,69 +160,6 @@ TEST(BayesianOptimizationTest, ConvergesOnAQuadraticAndSaysWhy) {
       EXPECT_THAT(r.summary.message, HasSubstr("recommendation moved less than"));
     EXPECT_LT(r.summary.evaluations, 200);
   }
-}
-
-TEST(TrustRegionTest, DoublesAfterSuccessesAndHalvesAfterFailures) {
-  BayesianOptimization::Options o;
-  o.trust_region_initial_length = 0.5;
-  o.trust_region_max_length = 1.0;
-  o.trust_region_min_length = 0.05;
-  o.trust_region_success_tolerance = 2;
-  o.trust_region_failure_tolerance = 3;
-  internal::TrustRegion region(o, 2);
-  struct Step {
-    bool success;
-    double length;  // expected after it
-  };
-  // S S doubles; a further S S is capped; F F S F F F: the success resets the count;
-  // then F F F halvings down to the collapse.
-  const std::vector<Step> steps = {
-      {true, 0.5},    {true, 1.0},    {true, 1.0},   {true, 1.0},   {false, 1.0},
-      {false, 1.0},   {true, 1.0},    {false, 1.0},  {false, 1.0},  {false, 0.5},
-      {true, 0.5},    {false, 0.5},   {false, 0.5},  {false, 0.25}, {false, 0.25},
-      {false, 0.25},  {false, 0.125}, {false, 0.125}, {false, 0.125}, {false, 0.0625},
-      {false, 0.0625}, {false, 0.0625}, {false, 0.03125}};
-  for (size_t i = 0; i < steps.size(); ++i) {
-    EXPECT_FALSE(region.collapsed()) << "before step " << i;
-    region.Record(steps[i].success);
-    EXPECT_EQ(region.length(), steps[i].length) << "after step " << i;
-  }
-  EXPECT_TRUE(region.collapsed());
-  EXPECT_EQ(region.doublings(), 1);  // the capped one does not count
-  EXPECT_EQ(region.halvings(), 5);
-}
-
-TEST(TrustRegionTest, DefaultFailureToleranceIsTuRBOs) {
-  const BayesianOptimization::Options o;  // trust_region_failure_tolerance = 0
-  EXPECT_EQ(internal::TrustRegion(o, 1).failure_tolerance(), 4);
-  EXPECT_EQ(internal::TrustRegion(o, 3).failure_tolerance(), 4);
-  EXPECT_EQ(internal::TrustRegion(o, 6).failure_tolerance(), 6);
-}
-
-TEST(TrustRegionTest, TheGpSeesTheNearbyPointsNearestFirst) {
-  // A box of half-width 0.1 about (0.5, 0.5); fit factor 2 reaches 0.2 in the max norm.
-  const std::vector<Eigen::VectorXd> points = {
-      Eigen::Vector2d(0.5, 0.5),   Eigen::Vector2d(0.9, 0.9),  // 0: centre, 1: far
-      Eigen::Vector2d(0.65, 0.5),  Eigen::Vector2d(0.5, 0.31),  // 2, 3: inside 2x
-      Eigen::Vector2d(0.75, 0.45), Eigen::Vector2d(0.55, 0.55)};  // 4: outside, 5: in box
-  const Eigen::Vector2d centre(0.5, 0.5), lo(0.4, 0.4), width(0.2, 0.2);
-  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 0, 100),
-            (std::vector<int>{0, 2, 3, 5}));
-  // At most 3: the farthest of those (3, at 1.9 half-widths) goes.
-  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 0, 3),
-            (std::vector<int>{0, 2, 5}));
-  // At least 5: the nearest outside (4, at 2.5) comes in.
-  EXPECT_EQ(internal::NearbyPoints(points, centre, lo, width, 2.0, 5, 100),
-            (std::vector<int>{0, 2, 3, 4, 5}));
-  // A box clipped by the unit box: its side towards 0 has half-width 0.05, so a point
-  // 0.15 below the centre is 3 of those away, one 0.15 above only 1.5.
-  const std::vector<Eigen::VectorXd> edge = {Eigen::Vector2d(0.05, 0.5),
-                                             Eigen::Vector2d(0.2, 0.5),
-                                             Eigen::Vector2d(0.35, 0.5)};
-  EXPECT_EQ(internal::NearbyPoints(edge, Eigen::Vector2d(0.2, 0.5),
-                                   Eigen::Vector2d(0.15, 0.4), Eigen::Vector2d(0.15, 0.2),
-                                   2.0, 0, 100),
-            (std::vector<int>{1, 2}));
 }
 
 // A step objective shaped like the cone likelihood (inference/): a cliff on the
