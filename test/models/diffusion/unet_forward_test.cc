@@ -380,9 +380,9 @@ TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
   EXPECT_EQ(first, copied);
 }
 
-TEST(UnetForwardTest, CrossAttentionMissingParameterIsNamed) {
-  const UnetConfig config = SmallCrossAttentionConfig();
-  const TensorMap weights = RandomUnetWeights(config, 10, 1.0f);
+// Each parameter of the config's contract, removed in turn, is named as missing.
+void ExpectEveryMissingParameterNamed(const UnetConfig& config, uint32_t seed) {
+  const TensorMap weights = RandomUnetWeights(config, seed, 1.0f);
   for (const UnetParameter& p : UnetParameters(config)) {
     TensorMap missing = weights;
     missing.erase(p.name);
@@ -393,6 +393,11 @@ TEST(UnetForwardTest, CrossAttentionMissingParameterIsNamed) {
       EXPECT_THAT(e.what(), HasSubstr("'" + p.name + "' is missing")) << e.what();
     }
   }
+}
+
+TEST(UnetForwardTest, CrossAttentionMissingParameterIsNamed) {
+  const UnetConfig config = SmallCrossAttentionConfig();
+  ExpectEveryMissingParameterNamed(config, 10);
   // A FiLM model's weights are not a cross-attention network's.
   EXPECT_THAT([&] { UnetForward n(config, RandomUnetWeights(SmallUnetConfig(), 1, 1.0f)); },
               ::testing::ThrowsMessage<std::invalid_argument>(
@@ -421,18 +426,7 @@ TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
 }
 
 TEST(UnetForwardTest, EveryMissingParameterIsNamed) {
-  const UnetConfig config = SmallUnetConfig();
-  const TensorMap weights = RandomUnetWeights(config, 5, 1.0f);
-  for (const UnetParameter& p : UnetParameters(config)) {
-    TensorMap missing = weights;
-    missing.erase(p.name);
-    try {
-      UnetForward net(config, missing);
-      ADD_FAILURE() << "no error without " << p.name;
-    } catch (const std::invalid_argument& e) {
-      EXPECT_THAT(e.what(), HasSubstr("'" + p.name + "' is missing")) << e.what();
-    }
-  }
+  ExpectEveryMissingParameterNamed(SmallUnetConfig(), 5);
 }
 
 TEST(UnetForwardTest, WrongShapeIsNamedWithBothShapes) {
