@@ -11,7 +11,7 @@ namespace glimpse {
 bool ProfileEstimator::Options::IsValid(std::string* why) const {
   if (max_sweeps < 1) return *why = "max_sweeps must be >= 1", false;
   if (!(tolerance > 0.0)) return *why = "tolerance must be > 0", false;
-  if (!(golden_tolerance > 0.0)) return *why = "golden_tolerance must be > 0", false;
+  if (!(line_search_tolerance > 0.0)) return *why = "line_search_tolerance must be > 0", false;
   return true;
 }
 
@@ -127,7 +127,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
           p[i] = v;
           return problem.objective(p).value;
         };
-        x[i] = BrentMaximum(f, lo, hi, options_.golden_tolerance * width,
+        x[i] = BrentMaximum(f, lo, hi, options_.line_search_tolerance * width,
                             &summary.evaluations);
       }
       moved = std::max(moved, std::abs(x[i] - before) / width);

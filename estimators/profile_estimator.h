@@ -21,7 +21,7 @@ class ProfileEstimator final : public Estimator {
   struct Options {
     int max_sweeps = 20;
     double tolerance = 1e-9;          // of the bound width
-    double golden_tolerance = 1e-7;   // of the bound width: the line search's, for smooth parameters
+    double line_search_tolerance = 1e-7;  // of the bound width, Brent on smooth parameters
     bool IsValid(std::string* why) const;
   };
 

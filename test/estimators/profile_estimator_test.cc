@@ -28,7 +28,7 @@ constexpr double kConeRelativeTolerance = 0.005;
 constexpr double kDetectionTolerance = 0.05;
 // Two evaluations of one log-likelihood that may sum in a different order.
 constexpr double kSameValueRelativeTolerance = 1e-9;
-constexpr double kGoldenTolerance = 1e-8;
+constexpr double kLineSearchTolerance = 1e-8;
 
 const std::vector<double> kTruth = {40.0, 0.45, 0.7};
 const std::vector<double> kLower = {20.0, 0.25, 0.3};
@@ -166,12 +166,12 @@ TEST(BrentMaximumTest, FindsTheMaximumOfASmoothFunctionInFewEvaluations) {
         ++counted;
         return f(v);
       },
-      -3.0, 5.0, kGoldenTolerance, &evaluations);
-  EXPECT_NEAR(x, x_star, kGoldenTolerance);
+      -3.0, 5.0, kLineSearchTolerance, &evaluations);
+  EXPECT_NEAR(x, x_star, kLineSearchTolerance);
   EXPECT_EQ(evaluations, counted);  // every call is counted
   // Golden section alone would shrink the bracket by 0.618 per evaluation; the
   // parabolic steps converge superlinearly on a smooth maximum.
-  const int golden = 2 + static_cast<int>(std::ceil(std::log(8.0 / kGoldenTolerance) /
+  const int golden = 2 + static_cast<int>(std::ceil(std::log(8.0 / kLineSearchTolerance) /
                                                     std::log(0.5 * (1.0 + std::sqrt(5.0)))));
   EXPECT_LT(evaluations, golden / 2) << "golden section: " << golden;
 }
@@ -179,17 +179,17 @@ TEST(BrentMaximumTest, FindsTheMaximumOfASmoothFunctionInFewEvaluations) {
 TEST(BrentMaximumTest, AddsToTheCounterAndHandlesMaximaAtTheBounds) {
   int evaluations = 10;
   const double hi =
-      BrentMaximum([](double v) { return v; }, 0.0, 1.0, kGoldenTolerance, &evaluations);
-  EXPECT_NEAR(hi, 1.0, kGoldenTolerance);
+      BrentMaximum([](double v) { return v; }, 0.0, 1.0, kLineSearchTolerance, &evaluations);
+  EXPECT_NEAR(hi, 1.0, kLineSearchTolerance);
   EXPECT_GT(evaluations, 10 + 2);
   int more = 0;
-  const double lo = BrentMaximum([](double v) { return -v; }, 0.0, 1.0, kGoldenTolerance, &more);
-  EXPECT_NEAR(lo, 0.0, kGoldenTolerance);
+  const double lo = BrentMaximum([](double v) { return -v; }, 0.0, 1.0, kLineSearchTolerance, &more);
+  EXPECT_NEAR(lo, 0.0, kLineSearchTolerance);
   // A kink the parabolas cannot fit: golden steps still close the bracket on it.
   int kinked = 0;
   const double k = BrentMaximum([](double v) { return -std::abs(v - 0.3); }, 0.0, 1.0,
-                                kGoldenTolerance, &kinked);
-  EXPECT_NEAR(k, 0.3, kGoldenTolerance);
+                                kLineSearchTolerance, &kinked);
+  EXPECT_NEAR(k, 0.3, kLineSearchTolerance);
   // A tolerance wider than the bracket: the first point, golden ratio into it.
   int few = 0;
   const double coarse = BrentMaximum([](double v) { return -(v - 0.9) * (v - 0.9); }, 0.0,
@@ -218,8 +218,8 @@ TEST(ProfileEstimatorTest, OptionsValidationNamesTheOption) {
   EXPECT_THAT(WhyInvalid(o), HasSubstr("tolerance must be > 0"));
   EXPECT_THAT(WhyInvalid(o), ::testing::Not(HasSubstr("golden")));
   o = {};
-  o.golden_tolerance = -1.0;
-  EXPECT_THAT(WhyInvalid(o), HasSubstr("golden_tolerance"));
+  o.line_search_tolerance = -1.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("line_search_tolerance"));
   o = {};
   o.tolerance = std::nan("");
   EXPECT_THAT(WhyInvalid(o), HasSubstr("tolerance"));
