@@ -357,18 +357,22 @@ TEST(UnetForwardTest, CrossAttentionMatchesReferenceOnDefaultConfig) {
   EXPECT_LT(ForwardError(config, 25), kForwardTolerance);
 }
 
-TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
-  const UnetConfig config = SmallCrossAttentionConfig();
-  UnetForward net(config, RandomUnetWeights(config, 8, 1.0f));
-  std::mt19937 rng(9);
-  const std::vector<float> obs1 = RandomVector(6, rng, 1.0f),
-                           obs2 = RandomVector(6, rng, 1.0f);
-  const std::vector<float> x = RandomVector(24, rng, 1.0f);
-  std::vector<float> first(24), again(24), other(24), copied(24), other_step(24);
+// The output depends on the condition and the step, is the same again for the same
+// ones (a call at another step in between rewrites any per-step state), and a copy
+// made after SetCondition computes the same.
+void ExpectDeterministicAcrossConditionsAndCopies(const UnetConfig& config,
+                                                  uint32_t seed) {
+  UnetForward net(config, RandomUnetWeights(config, seed, 1.0f));
+  std::mt19937 rng(seed + 1);
+  const std::vector<float> obs1 = RandomVector(config.cond_dim, rng, 1.0f),
+                           obs2 = RandomVector(config.cond_dim, rng, 1.0f);
+  const size_t n = size_t(config.horizon) * config.action_dim;
+  const std::vector<float> x = RandomVector(static_cast<int>(n), rng, 1.0f);
+  std::vector<float> first(n), again(n), other(n), copied(n), other_step(n);
   net.SetCondition(obs1);
   net.PredictNoise(17, x, first);
   UnetForward copy = net;
-  net.PredictNoise(60, x, other_step);  // rewrites the step token's terms
+  net.PredictNoise(60, x, other_step);
   net.SetCondition(obs2);
   net.PredictNoise(17, x, other);
   EXPECT_NE(first, other);
@@ -378,6 +382,10 @@ TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
   copy.PredictNoise(17, x, copied);
   EXPECT_EQ(first, again);
   EXPECT_EQ(first, copied);
+}
+
+TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
+  ExpectDeterministicAcrossConditionsAndCopies(SmallCrossAttentionConfig(), 8);
 }
 
 // Each parameter of the config's contract, removed in turn, is named as missing.
@@ -405,24 +413,7 @@ TEST(UnetForwardTest, CrossAttentionMissingParameterIsNamed) {
 }
 
 TEST(UnetForwardTest, DeterministicAcrossCallsConditionsAndCopies) {
-  const UnetConfig config = SmallUnetConfig();
-  UnetForward net(config, RandomUnetWeights(config, 3, 1.0f));
-  std::mt19937 rng(4);
-  const std::vector<float> obs1 = RandomVector(5, rng, 1.0f),
-                           obs2 = RandomVector(5, rng, 1.0f);
-  const std::vector<float> x = RandomVector(24, rng, 1.0f);
-  std::vector<float> first(24), again(24), other(24), copied(24);
-  net.SetCondition(obs1);
-  net.PredictNoise(17, x, first);
-  UnetForward copy = net;
-  net.SetCondition(obs2);
-  net.PredictNoise(17, x, other);
-  EXPECT_NE(first, other);
-  net.SetCondition(obs1);
-  net.PredictNoise(17, x, again);
-  copy.PredictNoise(17, x, copied);
-  EXPECT_EQ(first, again);
-  EXPECT_EQ(first, copied);
+  ExpectDeterministicAcrossConditionsAndCopies(SmallUnetConfig(), 3);
 }
 
 TEST(UnetForwardTest, EveryMissingParameterIsNamed) {
