@@ -15,6 +15,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
+# Header-only Boost.Math: the TOMS 748 root bracketing of the interval ends.
+find_package(Boost 1.74 REQUIRED CONFIG)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 # Debian's LibTorch (libtorch-dev), for training the diffusion policy only.
 find_package(Torch REQUIRED)

@@ -12,10 +12,12 @@ add_library(glimpse_estimators
   gaussian_process.cc
   observation_fit.cc
   profile_estimator.cc
+  full_profile.cc
+  level_crossing.cc
   uncertainty.cc
 )
 target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(glimpse_estimators PUBLIC glimpse_inference PRIVATE Ceres::ceres)
+target_link_libraries(glimpse_estimators PUBLIC glimpse_inference PRIVATE Ceres::ceres Boost::headers)
 
 # Behaviour cloning of the diffusion policy: the estimators' only LibTorch target.
 add_library(glimpse_policy_training diffusion_policy_trainer.cc)

@@ -183,6 +183,17 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
       u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated, problem.lower,
                               problem.upper, options.uncertainty_options);
     }
+    if (!u.improved_estimate.empty()) {
+      // The estimator stopped short of the maximum, and the profiles went on to it.
+      fit.estimate.params = u.improved_estimate;
+      fit.at_estimate = engine.Evaluate(fit.estimate.params);
+      fit.estimate.log_likelihood = fit.at_estimate.log_likelihood;
+      fit.estimate.summary.final_value = fit.at_estimate.log_likelihood;
+      std::ostringstream s;
+      s << "; the profile intervals then found a point " << u.improvement
+        << " nats higher, which is reported instead";
+      fit.estimate.summary.message += s.str();
+    }
     if (options.uncertainty) {
       fit.estimate.intervals = u.intervals;
       fit.estimate.correlation = u.correlation;

@@ -7,6 +7,15 @@
 #include "inference/profile_likelihood.h"
 
 namespace glimpse {
+namespace {
+
+// Pattern moves after a sweep: at most this many, each twice the last.
+constexpr int kMaxPatternDoublings = 10;
+// A sweep gains nothing when the log-likelihood rises by less than this fraction of
+// its magnitude (at least of 1 nat): rounding, not progress.
+constexpr double kNoGain = 1e-12;
+
+}  // namespace
 
 bool ProfileEstimator::Options::IsValid(std::string* why) const {
   if (max_sweeps < 1) return *why = "max_sweeps must be >= 1", false;
@@ -89,7 +98,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   // the ridge that couples r_obs and theta_obs at the cone's corner, joint ones can.
   auto probe = [&]() {
     const size_t dim = problem.estimated.size();
-    if (dim < 2 || dim > 3) return false;
+    if (!options_.diagonal_probes || dim < 2 || dim > 3) return false;
     for (double scale : {1e-3, 1e-4, 1e-5, 1e-6}) {
       for (unsigned signs = 0; signs < (1u << dim); ++signs) {
         std::vector<double> p = x;
@@ -112,6 +121,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   };
   std::vector<double> sweep_start = x;
   for (int sweep = 0; sweep < options_.max_sweeps; ++sweep) {
+    const double before_sweep = best;
     double moved = 0.0;
     sweep_start = x;
     for (int i : problem.estimated) {
@@ -129,28 +139,43 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
         };
         x[i] = BrentMaximum(f, lo, hi, options_.line_search_tolerance * width,
                             &summary.evaluations);
+        // A move within the line search's own resolution is no move.
+        if (std::abs(x[i] - before) <= 2.0 * options_.line_search_tolerance * width) {
+          continue;
+        }
       }
       moved = std::max(moved, std::abs(x[i] - before) / width);
     }
     best = value_at(x);
-    // Hooke-Jeeves pattern move: repeat the sweep's displacement if it pays.
-    if (moved > options_.tolerance && summary.evaluations < options.max_evaluations) {
-      std::vector<double> p = x;
-      for (int i : problem.estimated)
-        p[i] = std::clamp(2.0 * x[i] - sweep_start[i], problem.lower[i], problem.upper[i]);
-      const double v = value_at(p);
-      if (v > best) x = p, best = v;
+    // Hooke-Jeeves pattern moves: repeat the sweep's displacement, doubling it while
+    // that pays, so a ridge the axes cross at a slant is followed in a few sweeps.
+    if (moved > options_.tolerance) {
+      std::vector<double> step(x.size(), 0.0);
+      for (int i : problem.estimated) step[i] = x[i] - sweep_start[i];
+      for (int k = 0; k < kMaxPatternDoublings && summary.evaluations < options.max_evaluations;
+           ++k) {
+        std::vector<double> p = x;
+        for (int i : problem.estimated)
+          p[i] = std::clamp(x[i] + step[i], problem.lower[i], problem.upper[i]);
+        const double v = value_at(p);
+        if (!(v > best)) break;
+        x = p, best = v;
+        for (double& s : step) s *= 2.0;
+      }
     }
     ++summary.iterations;
     std::vector<double> point;
     for (int i : problem.estimated) point.push_back(x[i]);
     summary.trace.push_back({summary.evaluations, best, point});
     if (options.progress) options.progress(summary.iterations, summary.evaluations, best);
-    if (moved <= options_.tolerance && !probe()) {
+    // A sweep that gains nothing has converged even if it moved: the threshold
+    // parameters then only drift between midpoints of one flat piece.
+    const bool gained = best > before_sweep + kNoGain * std::max(1.0, std::abs(best));
+    if ((moved <= options_.tolerance || !gained) && !probe()) {
       summary.termination = TerminationType::kConverged;
       summary.message =
-          "a full sweep moved no parameter by more than tolerance x width, and no "
-          "diagonal probe improved";
+          "a full sweep moved no parameter by more than tolerance x width or gained "
+          "nothing, and no diagonal probe improved";
       break;
     }
     if (summary.evaluations >= options.max_evaluations) {

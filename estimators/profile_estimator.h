@@ -4,12 +4,13 @@
 // threshold (r_obs, theta_obs of the cone) is set to the midpoint of the best piece of
 // its exact profile (inference/profile_likelihood.h) with the others held; any other
 // parameter (p_obs, on which the likelihood is smooth) is maximised by Brent's line
-// search. After each sweep a Hooke-Jeeves pattern move repeats the sweep's
-// displacement if that pays; when a sweep moves nothing, diagonal probes (every sign
-// combination at 1e-3 .. 1e-6 of the widths) look for the ridge that couples r_obs and
-// theta_obs, and sweeping resumes from any improvement. Otherwise it stops. It
-// finds the exact maximiser along each axis, so it is the natural last stage of a
-// chain (cem+profile): a global method brings it near, the sweep makes it exact.
+// search. After each sweep Hooke-Jeeves pattern moves repeat the sweep's
+// displacement, doubling it while that pays; when a sweep moves or gains nothing,
+// diagonal probes (every sign combination at 1e-3 .. 1e-6 of the widths) look for the
+// ridge that couples r_obs and theta_obs, and sweeping resumes from any improvement.
+// Otherwise it stops. It finds the exact maximiser along each axis, so it is the
+// natural last stage of a chain (cem+profile): a global method brings it near, the
+// sweep makes it exact.
 #pragma once
 
 #include "estimators/estimator.h"
@@ -22,6 +23,9 @@ class ProfileEstimator final : public Estimator {
     int max_sweeps = 20;
     double tolerance = 1e-9;          // of the bound width
     double line_search_tolerance = 1e-7;  // of the bound width, Brent on smooth parameters
+    // The diagonal probes after a sweep that moved nothing (see above); off where no
+    // two threshold parameters are estimated together and nothing couples them.
+    bool diagonal_probes = true;
     bool IsValid(std::string* why) const;
   };
 

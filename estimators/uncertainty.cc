@@ -5,6 +5,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "estimators/full_profile.h"
+#include "estimators/level_crossing.h"
+#include "estimators/profile_estimator.h"
 #include "inference/profile_likelihood.h"
 #include "inference/random_stream.h"
 #include "inference/smoothed_likelihood.h"
@@ -13,17 +16,19 @@ namespace glimpse {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Conditional intervals of smooth parameters end within this fraction of the distance
+// from the estimate to the bound.
+constexpr double kCrossingResolution = 1e-7;
+// The smallest line-search scale of the full profiles, as a fraction of the box.
+constexpr double kMinimumScale = 1e-6;
 
-// The point on one side of x0 where f falls to `cut`, within [lo, hi]; the bound if f
-// stays above it.
+// The point on one side of x0 where f falls to `cut`, within [x0, bound]; the bound if
+// f stays above it. f is the hard likelihood along a smooth parameter.
 double Crossing(const std::function<double(double)>& f, double x0, double bound, double cut) {
-  if (f(bound) >= cut) return bound;
-  double inside = x0, outside = bound;
-  for (int i = 0; i < 60 && std::abs(outside - inside) > 1e-12 * (1.0 + std::abs(x0)); ++i) {
-    const double mid = 0.5 * (inside + outside);
-    (f(mid) >= cut ? inside : outside) = mid;
-  }
-  return 0.5 * (inside + outside);
+  const double f_bound = f(bound);
+  if (f_bound >= cut) return bound;
+  return LevelCrossing(f, cut, x0, f(x0), bound, f_bound,
+                       kCrossingResolution * std::abs(bound - x0));
 }
 
 }  // namespace
@@ -31,6 +36,8 @@ double Crossing(const std::function<double(double)>& f, double x0, double bound,
 bool UncertaintyOptions::IsValid(std::string* why) const {
   if (!(level > 0.0 && level < 1.0)) return *why = "level must be in (0, 1)", false;
   if (!(temperature > 0.0)) return *why = "temperature must be > 0", false;
+  if (!(improvement_tolerance >= 0.0)) return *why = "improvement_tolerance must be >= 0", false;
+  if (max_restarts < 0) return *why = "max_restarts must be >= 0", false;
   return true;
 }
 
@@ -45,24 +52,24 @@ double ProfileCut(double level) {
   return 0.5 * z * z;
 }
 
-Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
-                                const std::vector<double>& estimate,
-                                const std::vector<int>& estimated,
-                                const std::vector<double>& lower,
-                                const std::vector<double>& upper,
-                                const UncertaintyOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("uncertainty: " + why);
-  const double cut_drop = ProfileCut(options.level);
-  const double best = engine.Evaluate(estimate).log_likelihood;
-  Uncertainty u;
+namespace {
+
+// Each parameter's interval with the others at the estimate, widened for pairs of
+// threshold parameters (the cone's corner couples r_obs and theta_obs) by the exact
+// profiles taken with the other held at its interval's ends, against the same cut:
+// that follows the ridge of the joint region which holding the other fixed misses.
+std::vector<std::pair<double, double>> ConditionalIntervals(
+    const TrajectoryLikelihood& engine, const std::vector<double>& estimate,
+    const std::vector<int>& estimated, const std::vector<double>& lower,
+    const std::vector<double>& upper, double cut) {
+  std::vector<std::pair<double, double>> intervals;
   std::vector<bool> threshold;
   for (int i : estimated) threshold.push_back(HasThreshold(engine, i, estimate));
-  // Pass 1: each parameter with the others at the estimate.
   for (size_t a = 0; a < estimated.size(); ++a) {
     const int i = estimated[a];
     if (threshold[a]) {
-      u.intervals.push_back(ExactProfile(engine, estimate, i, lower[i], upper[i]).Interval(cut_drop));
+      const ProfileCurve c = ExactProfile(engine, estimate, i, lower[i], upper[i]);
+      intervals.push_back(c.Interval(c.values[c.ArgMax()] - cut));
       continue;
     }
     auto f = [&](double v) {
@@ -70,25 +77,21 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
       p[i] = v;
       return engine.Evaluate(p).log_likelihood;
     };
-    u.intervals.push_back({Crossing(f, estimate[i], lower[i], best - cut_drop),
-                           Crossing(f, estimate[i], upper[i], best - cut_drop)});
+    intervals.push_back(
+        {Crossing(f, estimate[i], lower[i], cut), Crossing(f, estimate[i], upper[i], cut)});
   }
-  // Pass 2, for pairs of threshold parameters (the cone's corner couples r_obs and
-  // theta_obs): widen each interval by the exact profiles taken with the other held
-  // at its interval's ends, against the same cut. This follows the ridge of the joint
-  // region that holding the other at its estimate misses.
-  std::vector<std::pair<double, double>> widened = u.intervals;
+  std::vector<std::pair<double, double>> widened = intervals;
   for (size_t a = 0; a < estimated.size(); ++a) {
     if (!threshold[a]) continue;
     for (size_t b = 0; b < estimated.size(); ++b) {
       if (b == a || !threshold[b]) continue;
-      for (double other : {u.intervals[b].first, u.intervals[b].second}) {
+      for (double other : {intervals[b].first, intervals[b].second}) {
         std::vector<double> at = estimate;
         at[estimated[b]] = other;
         const ProfileCurve c = ExactProfile(engine, at, estimated[a], lower[estimated[a]],
                                             upper[estimated[a]]);
         for (size_t piece = 0; piece < c.values.size(); ++piece) {
-          if (c.values[piece] < best - cut_drop) continue;  // the joint maximum's cut
+          if (c.values[piece] < cut) continue;
           const auto [lo, hi] = c.Piece(piece);
           widened[a].first = std::min(widened[a].first, lo);
           widened[a].second = std::max(widened[a].second, hi);
@@ -96,9 +99,75 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
       }
     }
   }
-  u.intervals = widened;
-  u.method = "profile likelihood (exact for thresholds, cone pairs followed along their "
-             "ridge), the other parameters at the estimate";
+  return widened;
+}
+
+}  // namespace
+
+Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
+                                const std::vector<double>& given_estimate,
+                                const std::vector<int>& estimated,
+                                const std::vector<double>& lower,
+                                const std::vector<double>& upper,
+                                const UncertaintyOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("uncertainty: " + why);
+  const double cut_drop = ProfileCut(options.level);
+  Uncertainty u;
+  std::vector<double> estimate = given_estimate;
+  const double given_value = engine.Evaluate(estimate).log_likelihood;
+  double best = given_value;
+  for (int restart = 0;; ++restart) {
+    u.intervals = ConditionalIntervals(engine, estimate, estimated, lower, upper, best - cut_drop);
+      if (!options.full_profile) break;
+    // The full profiles; a higher point met on the way means the estimate was not the
+    // maximum: the intervals start again from there, against its cut.
+    std::vector<double> better = estimate;
+    double better_value = best;
+    // The conditional widths size the line searches inside the profiles.
+    std::vector<double> scales(lower.size(), 0.0);
+    for (size_t a = 0; a < estimated.size(); ++a) {
+      const int i = estimated[a];
+      scales[i] = std::max(u.intervals[a].second - u.intervals[a].first,
+                           kMinimumScale * (upper[i] - lower[i]));
+    }
+    for (size_t a = 0; a < estimated.size(); ++a) {
+      FullProfile profile(engine, estimate, estimated, lower, upper, estimated[a], scales);
+      u.intervals[a] = FullProfileInterval(profile, u.intervals[a], best - cut_drop);
+      u.profile_evaluations += profile.evaluations();
+      if (profile.best_value() > better_value)
+        better_value = profile.best_value(), better = profile.best_point();
+    }
+    if (better_value <= best + options.improvement_tolerance ||
+        restart == options.max_restarts)
+      break;
+    // The profiles' point is a maximum along their parameter only: the exact sweeps
+    // (with their diagonal probes) take it on to a maximum of all of them.
+    EstimationProblem problem;
+    problem.objective = [&engine](const std::vector<double>& p) {
+      return ObjectiveValue{engine.Evaluate(p).log_likelihood, 0.0};
+    };
+    for (size_t i = 0; i < lower.size(); ++i) problem.names.push_back("parameter " + std::to_string(i));
+    problem.estimated = estimated;
+    problem.lower = lower;
+    problem.upper = upper;
+    problem.start = better;
+    problem.likelihood = &engine;
+    const EstimateResult polished = ProfileEstimator().Estimate(problem, {});
+    if (polished.log_likelihood > better_value)
+      better = polished.params, better_value = polished.log_likelihood;
+    estimate = better;
+    best = better_value;
+  }
+  if (best > given_value) {
+    u.improved_estimate = estimate;
+    u.improvement = best - given_value;
+  }
+  u.method = options.full_profile
+                 ? "full profile likelihood (the other parameters re-optimised by exact "
+                   "sweeps at each point)"
+                 : "conditional profile likelihood (exact for thresholds, cone pairs followed "
+                   "along their ridge), the other parameters at the estimate";
 
   const size_t k = estimated.size();
   u.correlation.assign(k, std::vector<double>(k, kNaN));

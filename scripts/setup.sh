@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 packages=(
   build-essential cmake pkg-config
-  libeigen3-dev libceres-dev librandom123-dev nlohmann-json3-dev libcli11-dev
+  libeigen3-dev libceres-dev librandom123-dev nlohmann-json3-dev libcli11-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libtorch-dev libopenblas0-pthread
 )

@@ -1,5 +1,6 @@
 // Intervals and correlation of estimators/uncertainty.h: the cut against the
-// chi-square quantile, and coverage over seeded datasets of a small scenario.
+// chi-square quantile, and coverage over seeded datasets of a small scenario, fitted
+// from the middle of the bounds.
 #include "estimators/uncertainty.h"
 
 #include <gmock/gmock.h>
@@ -8,14 +9,18 @@
 #include <iostream>
 #include <memory>
 
-#include "estimators/profile_estimator.h"
+#include "estimators/observation_fit.h"
 #include "inference/simulator.h"
+#include "models/agent_model.h"
+#include "models/scenario.h"
 
 namespace glimpse {
 namespace {
 
 constexpr int kDatasets = 50;
 constexpr double kRequiredCoverage = 0.90;
+// Two evaluations of one log-likelihood on engines with different boxes (nats).
+constexpr double kSameValueTolerance = 1e-6;
 
 TEST(ProfileCutTest, MatchesChiSquareQuantiles) {
   EXPECT_NEAR(ProfileCut(0.95), 3.841458820694124 / 2.0, 1e-9);
@@ -31,9 +36,13 @@ TEST(UncertaintyTest, RejectsBadOptions) {
 }
 
 // Over 50 seeded datasets, the 95% intervals of a joint (r_obs, theta_obs, p_obs) fit
-// contain the truth at least 90% of the time, for each parameter. The fit is the
-// exact profile sweep started at the truth (the global search is tested elsewhere;
-// this keeps the test in seconds).
+// contain the truth at least 90% of the time, for each parameter. The fit is what a
+// user runs: cem+profile from the middle of the bounds, intervals attached by
+// FitObservationModel. Two properties hold on every dataset, not just on average:
+//   - the reported estimate is at least as likely as the truth (it is the maximum,
+//     or the profiles went on to it);
+//   - where the truth's own log-likelihood is above the cut, every interval contains
+//     it: the full profile at the truth's value is at least that likelihood.
 TEST(UncertaintyTest, IntervalsCoverTheTruth) {
   const AgentModel model = PaperAgentModel();
   Scenario scenario = PaperScenario(45.0, 0.5, 0.6);
@@ -41,38 +50,41 @@ TEST(UncertaintyTest, IntervalsCoverTheTruth) {
   scenario.max_steps = 1500;
   const std::vector<double> truth = {45.0, 0.5, 0.6};
   const std::vector<double> lower = {20.0, 0.25, 0.05}, upper = {90.0, 1.0, 1.0};
+  const double cut = ProfileCut(0.95);
   int covered[3] = {0, 0, 0};
   for (int seed = 1; seed <= kDatasets; ++seed) {
     SimulationOptions sim;
     sim.seed = static_cast<uint64_t>(seed);
     sim.threads = 1;
     auto data = std::make_shared<const Dataset>(SimulateScenario(scenario, model, sim));
-    LikelihoodOptions lo;
-    lo.threads = 1;
-    const TrajectoryLikelihood engine(data, model, lower, upper, lo);
-    EstimationProblem problem;
-    problem.names = {"r_obs", "theta_obs", "p_obs"};
-    problem.estimated = {0, 1, 2};
-    problem.lower = lower;
-    problem.upper = upper;
-    problem.start = truth;
-    problem.objective = [&](const std::vector<double>& p) {
-      return ObjectiveValue{engine.Evaluate(p).log_likelihood, 0.0};
-    };
-    problem.likelihood = &engine;
-    const EstimateResult fit = ProfileEstimator().Estimate(problem, {});
-    const Uncertainty u =
-        EstimateUncertainty(engine, fit.params, problem.estimated, lower, upper, {});
-    ASSERT_EQ(u.intervals.size(), 3u);
+    FitOptions options;
+    options.estimator = "cem+profile";
+    options.parameters = {"r_obs", "theta_obs", "p_obs"};
+    options.bounds = {{"r_obs", {lower[0], upper[0]}},
+                      {"theta_obs", {lower[1], upper[1]}},
+                      {"p_obs", {lower[2], upper[2]}}};
+    options.estimator_options.seed = static_cast<uint64_t>(seed);
+    options.likelihood.threads = 1;
+    const FitResult fit = FitObservationModel(data, model, options);
+    const TrajectoryLikelihood engine(data, model, lower, upper, options.likelihood);
+    const double at_truth = engine.Evaluate(truth).log_likelihood;
+    const double at_fit = engine.Evaluate(fit.estimate.params).log_likelihood;
+    EXPECT_GE(at_fit, at_truth - kSameValueTolerance) << "seed " << seed << " fit " << fit.estimate.params[0] << " " << fit.estimate.params[1] << " " << fit.estimate.params[2] << " " << fit.estimate.summary.message;
+    const auto& intervals = fit.estimate.intervals;
+    ASSERT_EQ(intervals.size(), 3u);
     for (int k = 0; k < 3; ++k) {
-      EXPECT_LE(u.intervals[k].first, fit.params[k]);
-      EXPECT_GE(u.intervals[k].second, fit.params[k]);
-      covered[k] += u.intervals[k].first <= truth[k] && truth[k] <= u.intervals[k].second;
+      EXPECT_LE(intervals[k].first, fit.estimate.params[k]);
+      EXPECT_GE(intervals[k].second, fit.estimate.params[k]);
+      const bool in = intervals[k].first <= truth[k] && truth[k] <= intervals[k].second;
+      covered[k] += in;
+      if (at_truth >= at_fit - cut) {
+        EXPECT_TRUE(in) << "seed " << seed << ", parameter " << k;
+      }
     }
     for (int a = 0; a < 3; ++a) {
-      EXPECT_NEAR(u.correlation[a][a], 1.0, 1e-12);
-      EXPECT_GT(u.standard_errors[a], 0.0);
-      EXPECT_GT(u.sandwich_standard_errors[a], 0.0);
+      EXPECT_NEAR(fit.estimate.correlation[a][a], 1.0, 1e-12);
+      EXPECT_GT(fit.estimate.standard_errors[a], 0.0);
+      EXPECT_GT(fit.estimate.sandwich_standard_errors[a], 0.0);
     }
   }
   for (int k = 0; k < 3; ++k) {

@@ -1,0 +1,193 @@
+#include "estimators/full_profile.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "estimators/level_crossing.h"
+#include "estimators/profile_estimator.h"
+
+namespace glimpse {
+namespace {
+
+// Line searches of smooth parameters: +/- kBracketScales scales, to kLineSearchScale of
+// a scale (a p_obs off by 1e-3 of its interval costs ~1e-6 nats).
+constexpr double kBracketScales = 2.0;
+constexpr double kLineSearchScale = 1e-3;
+// A maximiser this close to its bracket's edge (fraction of the bracket) may lie
+// beyond it: the search is repeated on a bracket twice as wide.
+constexpr double kEdgeFraction = 0.01;
+constexpr int kMaxWidenings = 8;
+// Searches end at this fraction of the box, whatever the interval.
+constexpr double kMinimumResolution = 1e-9;
+constexpr int kMaxExpansions = 60;
+// A smooth parameter's first step out of its conditional interval, as a fraction of
+// that interval's half-width.
+constexpr double kSmoothFirstStep = 0.25;
+constexpr int kMaxBisections = 40;
+
+}  // namespace
+
+FullProfile::FullProfile(const TrajectoryLikelihood& engine, std::vector<double> estimate,
+                         std::vector<int> estimated, std::vector<double> lower,
+                         std::vector<double> upper, int index, std::vector<double> scales)
+    : engine_(engine),
+      estimated_(std::move(estimated)),
+      lower_(std::move(lower)),
+      upper_(std::move(upper)),
+      scales_(std::move(scales)),
+      index_(index),
+      center_(estimate.at(index)),
+      threshold_(HasThreshold(engine, index, estimate)),
+      best_point_(estimate),
+      best_value_(engine.Evaluate(estimate).log_likelihood) {
+  if (std::find(estimated_.begin(), estimated_.end(), index_) == estimated_.end())
+    throw std::invalid_argument("full profile: parameter " + std::to_string(index_) +
+                                " is not among the estimated ones");
+  if (scales_.empty())
+    for (size_t i = 0; i < lower_.size(); ++i) scales_.push_back(upper_[i] - lower_[i]);
+  if (scales_.size() != lower_.size())
+    throw std::invalid_argument("full profile: scales need one entry per parameter");
+  evaluations_ = 1;
+  maximisers_.emplace(center_, std::move(estimate));
+}
+
+const std::vector<double>& FullProfile::NearestMaximiser(double v) const {
+  auto above = maximisers_.lower_bound(v);
+  if (above == maximisers_.end()) return std::prev(above)->second;
+  if (above == maximisers_.begin()) return above->second;
+  auto below = std::prev(above);
+  return v - below->first <= above->first - v ? below->second : above->second;
+}
+
+double FullProfile::operator()(double v) {
+  v = std::clamp(v, lower_[index_], upper_[index_]);
+  std::vector<double> start = NearestMaximiser(v);
+  start[index_] = v;
+  std::vector<int> others, smooth;
+  for (int i : estimated_) {
+    if (i == index_) continue;
+    others.push_back(i);
+    if (!HasThreshold(engine_, i, start)) smooth.push_back(i);
+  }
+  double value = 0.0;
+  std::vector<double> point = start;
+  if (others.empty()) {
+    value = engine_.Evaluate(start).log_likelihood;
+    ++evaluations_;
+  } else {
+    EstimationProblem problem;
+    problem.objective = [this](const std::vector<double>& p) {
+      return ObjectiveValue{engine_.Evaluate(p).log_likelihood, 0.0};
+    };
+    for (size_t i = 0; i < start.size(); ++i)
+      problem.names.push_back("parameter " + std::to_string(i));
+    problem.estimated = others;
+    problem.likelihood = &engine_;
+    ProfileEstimator::Options inner;
+    inner.line_search_tolerance = kLineSearchScale / (2.0 * kBracketScales);
+    // The diagonal probes cost 16 evaluations a point and changed no interval of the
+    // 50-dataset coverage study (test/estimators/uncertainty_test.cc): off.
+    inner.diagonal_probes = false;
+    std::vector<double> half(start.size(), 0.0);
+    for (int j : smooth) half[j] = kBracketScales * scales_[j];
+    for (int widening = 0;; ++widening) {
+      problem.lower = lower_;
+      problem.upper = upper_;
+      problem.start = point;
+      for (int j : smooth) {
+        problem.lower[j] = std::max(lower_[j], point[j] - half[j]);
+        problem.upper[j] = std::min(upper_[j], point[j] + half[j]);
+      }
+      const EstimateResult fit = ProfileEstimator(inner).Estimate(problem, {});
+      evaluations_ += fit.summary.evaluations;
+      value = fit.log_likelihood;
+      point = fit.params;
+      bool at_edge = false;
+      for (int j : smooth) {
+        const double margin = kEdgeFraction * (problem.upper[j] - problem.lower[j]);
+        const bool low = point[j] - problem.lower[j] < margin && problem.lower[j] > lower_[j];
+        const bool high = problem.upper[j] - point[j] < margin && problem.upper[j] < upper_[j];
+        if (low || high) at_edge = true, half[j] *= 2.0;
+      }
+      if (!at_edge || widening == kMaxWidenings) break;
+    }
+  }
+  if (value > best_value_) best_value_ = value, best_point_ = point;
+  maximisers_[v] = std::move(point);
+  return value;
+}
+
+ProfileCurve FullProfile::ConditionalThrough(double v) {
+  ++evaluations_;  // an exact sweep costs about one evaluation
+  return ExactProfile(engine_, NearestMaximiser(v), index_, lower_[index_], upper_[index_]);
+}
+
+std::pair<double, double> FullProfileInterval(FullProfile& profile,
+                                              std::pair<double, double> conditional,
+                                              double cut, double relative_tolerance) {
+  const double center = profile.center();
+  const double lo = profile.lower(), hi = profile.upper(), width = hi - lo;
+  const double resolution = std::max(relative_tolerance * (conditional.second - conditional.first),
+                                     kMinimumResolution * width);
+  double ends[2];
+  for (int side : {-1, 1}) {
+    const double bound = side < 0 ? lo : hi;
+    // The conditional interval is inside the full one: step out from its end (a piece
+    // boundary of a threshold belongs to the next piece, so it is not evaluated).
+    double inside = side < 0 ? conditional.first : conditional.second;
+    double inside_value = std::numeric_limits<double>::quiet_NaN();
+    double step = std::max(std::abs(inside - center), resolution);
+    if (!profile.is_threshold()) {
+      // A smooth profile leaves its conditional interval slowly (the others absorb
+      // little), and its value at the end starts the regula falsi below.
+      inside_value = profile(inside);
+      step = std::max(kSmoothFirstStep * std::abs(inside - center), resolution);
+    }
+    double outside = std::numeric_limits<double>::quiet_NaN(), outside_value = 0.0;
+    // A threshold's conditional end is a piece boundary, where its step function
+    // drops: the first look is just across it, and if the profile is below the cut
+    // there as well, the boundary is the end (to the resolution).
+    bool across_boundary = profile.is_threshold();
+    for (int k = 0; k < kMaxExpansions && inside != bound && !(inside_value < cut); ++k) {
+      const double v = std::clamp(inside + side * (across_boundary ? resolution : step), lo, hi);
+      const double value = profile(v);
+      if (value < cut) {
+        if (!across_boundary) outside = v, outside_value = value;
+        break;
+      }
+      inside = v, inside_value = value;
+      if (!across_boundary) step *= 2.0;
+      across_boundary = false;
+    }
+    if (!std::isnan(outside)) {
+      if (profile.is_threshold()) {
+        // A step function: bisection.
+        for (int k = 0; k < kMaxBisections && std::abs(outside - inside) > resolution; ++k) {
+          const double mid = 0.5 * (inside + outside);
+          (profile(mid) >= cut ? inside : outside) = mid;
+        }
+      } else {
+        inside = LevelCrossing([&](double v) { return profile(v); }, cut, inside, inside_value,
+                               outside, outside_value, resolution);
+      }
+    }
+    double end = inside;
+    if (profile.is_threshold()) {
+      // The exact conditional profile through the last maximiser inside: every piece
+      // above the cut is inside the full interval too.
+      const ProfileCurve c = profile.ConditionalThrough(inside);
+      for (size_t piece = 0; piece < c.values.size(); ++piece) {
+        if (c.values[piece] < cut) continue;
+        const auto [a, b] = c.Piece(piece);
+        end = side < 0 ? std::min(end, a) : std::max(end, b);
+      }
+    }
+    ends[side < 0 ? 0 : 1] = end;
+  }
+  return {std::min(ends[0], conditional.first), std::max(ends[1], conditional.second)};
+}
+
+}  // namespace glimpse
