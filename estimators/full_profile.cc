@@ -12,13 +12,18 @@
 namespace glimpse {
 namespace {
 
-// Line searches of smooth parameters: +/- kBracketScales scales, to kLineSearchScale of
-// a scale (a p_obs off by 1e-3 of its interval costs ~1e-6 nats).
+// Brackets of the other parameters, in scales (their conditional widths): a smooth one
+// searches +/- kBracketScales to kLineSearchScale of a scale (a p_obs off by 1e-3 of
+// its interval costs ~1e-6 nats); a threshold one sweeps +/- kThresholdBracketScales,
+// since along a ridge it moves by about as much as the profiled parameter.
 constexpr double kBracketScales = 2.0;
+constexpr double kThresholdBracketScales = 8.0;
 constexpr double kLineSearchScale = 1e-3;
 // A maximiser this close to its bracket's edge (fraction of the bracket) may lie
-// beyond it: the search is repeated on a bracket twice as wide.
+// beyond it: the search is repeated on a bracket twice as wide. A threshold's best
+// piece is cut by the bracket, so its midpoint says less: a quarter of the bracket.
 constexpr double kEdgeFraction = 0.01;
+constexpr double kThresholdEdgeFraction = 0.25;
 constexpr int kMaxWidenings = 8;
 // Searches end at this fraction of the box, whatever the interval.
 constexpr double kMinimumResolution = 1e-9;
@@ -64,52 +69,66 @@ const std::vector<double>& FullProfile::NearestMaximiser(double v) const {
 
 double FullProfile::operator()(double v) {
   v = std::clamp(v, lower_[index_], upper_[index_]);
-  std::vector<double> start = NearestMaximiser(v);
-  start[index_] = v;
-  std::vector<int> others, smooth;
+  std::vector<double> point = NearestMaximiser(v);
+  point[index_] = v;
+  std::vector<int> others;
+  std::vector<bool> threshold(point.size(), false);
   for (int i : estimated_) {
     if (i == index_) continue;
     others.push_back(i);
-    if (!HasThreshold(engine_, i, start)) smooth.push_back(i);
+    threshold[i] = HasThreshold(engine_, i, point);
   }
   double value = 0.0;
-  std::vector<double> point = start;
   if (others.empty()) {
-    value = engine_.Evaluate(start).log_likelihood;
+    value = engine_.Evaluate(point).log_likelihood;
     ++evaluations_;
   } else {
-    EstimationProblem problem;
-    problem.objective = [this](const std::vector<double>& p) {
-      return ObjectiveValue{engine_.Evaluate(p).log_likelihood, 0.0};
-    };
-    for (size_t i = 0; i < start.size(); ++i)
-      problem.names.push_back("parameter " + std::to_string(i));
-    problem.estimated = others;
-    problem.likelihood = &engine_;
+    // Every other parameter searches a bracket around its last maximiser (an exact
+    // sweep over a whole box costs one update per crossing in it), widened while the
+    // maximiser sits near a bracket edge that is not the box's.
+    std::vector<double> half(point.size(), 0.0), lo = lower_, hi = upper_;
+    for (int j : others)
+      half[j] = (threshold[j] ? kThresholdBracketScales : kBracketScales) * scales_[j];
     ProfileEstimator::Options inner;
     inner.line_search_tolerance = kLineSearchScale / (2.0 * kBracketScales);
     // The diagonal probes cost 16 evaluations a point and changed no interval of the
     // 50-dataset coverage study (test/estimators/uncertainty_test.cc): off.
     inner.diagonal_probes = false;
-    std::vector<double> half(start.size(), 0.0);
-    for (int j : smooth) half[j] = kBracketScales * scales_[j];
     for (int widening = 0;; ++widening) {
-      problem.lower = lower_;
-      problem.upper = upper_;
-      problem.start = point;
-      for (int j : smooth) {
-        problem.lower[j] = std::max(lower_[j], point[j] - half[j]);
-        problem.upper[j] = std::min(upper_[j], point[j] + half[j]);
+      for (int j : others) {
+        lo[j] = std::max(lower_[j], point[j] - half[j]);
+        hi[j] = std::min(upper_[j], point[j] + half[j]);
       }
-      const EstimateResult fit = ProfileEstimator(inner).Estimate(problem, {});
-      evaluations_ += fit.summary.evaluations;
-      value = fit.log_likelihood;
-      point = fit.params;
+      if (others.size() == 1 && threshold[others[0]]) {
+        // One threshold parameter left: its exact profile is the exact maximum over it.
+        const int j = others[0];
+        const ProfileCurve c = ExactProfile(engine_, point, j, lo[j], hi[j]);
+        ++evaluations_;
+        value = c.values[c.ArgMax()];
+        point[j] = c.Best();
+      } else {
+        EstimationProblem problem;
+        problem.objective = [this](const std::vector<double>& p) {
+          return ObjectiveValue{engine_.Evaluate(p).log_likelihood, 0.0};
+        };
+        for (size_t i = 0; i < point.size(); ++i)
+          problem.names.push_back("parameter " + std::to_string(i));
+        problem.estimated = others;
+        problem.lower = lo;
+        problem.upper = hi;
+        problem.start = point;
+        problem.likelihood = &engine_;
+        const EstimateResult fit = ProfileEstimator(inner).Estimate(problem, {});
+        evaluations_ += fit.summary.evaluations;
+        value = fit.log_likelihood;
+        point = fit.params;
+      }
       bool at_edge = false;
-      for (int j : smooth) {
-        const double margin = kEdgeFraction * (problem.upper[j] - problem.lower[j]);
-        const bool low = point[j] - problem.lower[j] < margin && problem.lower[j] > lower_[j];
-        const bool high = problem.upper[j] - point[j] < margin && problem.upper[j] < upper_[j];
+      for (int j : others) {
+        const double margin =
+            (threshold[j] ? kThresholdEdgeFraction : kEdgeFraction) * (hi[j] - lo[j]);
+        const bool low = point[j] - lo[j] < margin && lo[j] > lower_[j];
+        const bool high = hi[j] - point[j] < margin && hi[j] < upper_[j];
         if (low || high) at_edge = true, half[j] *= 2.0;
       }
       if (!at_edge || widening == kMaxWidenings) break;

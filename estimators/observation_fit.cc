@@ -17,8 +17,9 @@ Objective LikelihoodObjective(const TrajectoryLikelihood& engine) {
 
 namespace {
 
-// Half-width, as a fraction of the bounds, of the box the intervals are first sought in.
-constexpr double kUncertaintyWindow = 0.05;
+// Half-widths, as fractions of the bounds, of the boxes the intervals are sought in,
+// in turn (then the whole box).
+constexpr double kUncertaintyWindows[] = {0.005, 0.05};
 // The bootstrap's first step as a fraction of the bounds: its floor when the profile
 // interval is a single point, and its value when there is no profile (Monte Carlo).
 constexpr double kMinBootstrapStep = 1e-9;
@@ -160,26 +161,30 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   std::unique_ptr<TrajectoryLikelihood> local;
   Uncertainty u;
   if (intervals_wanted && !options.likelihood.force_monte_carlo) {
-    // Intervals are far narrower than the box: work on an engine restricted to
-    // kUncertaintyWindow of the bounds around the estimate, and fall back to the full
-    // box if an interval reaches the window's edge.
-    std::vector<double> lo = problem.lower, hi = problem.upper;
-    for (int i : problem.estimated) {
-      const double w = kUncertaintyWindow * (problem.upper[i] - problem.lower[i]);
-      lo[i] = std::max(problem.lower[i], fit.estimate.params[i] - w);
-      hi[i] = std::min(problem.upper[i], fit.estimate.params[i] + w);
-    }
-    local = std::make_unique<TrajectoryLikelihood>(engine.Restricted(lo, hi));
-    u = EstimateUncertainty(*local, fit.estimate.params, problem.estimated, lo, hi,
-                            options.uncertainty_options);
-    bool at_edge = false;
-    for (size_t k = 0; k < problem.estimated.size(); ++k) {
-      const int i = problem.estimated[k];
-      at_edge = at_edge || (u.intervals[k].first <= lo[i] && lo[i] > problem.lower[i]) ||
-                (u.intervals[k].second >= hi[i] && hi[i] < problem.upper[i]);
-    }
-    if (at_edge) {
+    // Intervals are far narrower than the box: work on engines restricted to
+    // kUncertaintyWindows of the bounds around the estimate, each tried in turn while
+    // an interval reaches the window's edge, and the full box last. Small windows make
+    // the exact sweeps cheap (they update once per crossing inside the window).
+    for (const double window : kUncertaintyWindows) {
+      std::vector<double> lo = problem.lower, hi = problem.upper;
+      for (int i : problem.estimated) {
+        const double w = window * (problem.upper[i] - problem.lower[i]);
+        lo[i] = std::max(problem.lower[i], fit.estimate.params[i] - w);
+        hi[i] = std::min(problem.upper[i], fit.estimate.params[i] + w);
+      }
+      local = std::make_unique<TrajectoryLikelihood>(engine.Restricted(lo, hi));
+      u = EstimateUncertainty(*local, fit.estimate.params, problem.estimated, lo, hi,
+                              options.uncertainty_options);
+      bool at_edge = false;
+      for (size_t k = 0; k < problem.estimated.size(); ++k) {
+        const int i = problem.estimated[k];
+        at_edge = at_edge || (u.intervals[k].first <= lo[i] && lo[i] > problem.lower[i]) ||
+                  (u.intervals[k].second >= hi[i] && hi[i] < problem.upper[i]);
+      }
+      if (!at_edge) break;
       local.reset();
+    }
+    if (!local) {
       u = EstimateUncertainty(engine, fit.estimate.params, problem.estimated, problem.lower,
                               problem.upper, options.uncertainty_options);
     }

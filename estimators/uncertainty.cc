@@ -54,14 +54,14 @@ double ProfileCut(double level) {
 
 namespace {
 
-// Each parameter's interval with the others at the estimate, widened for pairs of
-// threshold parameters (the cone's corner couples r_obs and theta_obs) by the exact
+// Each parameter's interval with the others at the estimate, widened (if
+// `follow_ridge`) for pairs of threshold parameters (the cone's corner couples r_obs and theta_obs) by the exact
 // profiles taken with the other held at its interval's ends, against the same cut:
 // that follows the ridge of the joint region which holding the other fixed misses.
 std::vector<std::pair<double, double>> ConditionalIntervals(
     const TrajectoryLikelihood& engine, const std::vector<double>& estimate,
     const std::vector<int>& estimated, const std::vector<double>& lower,
-    const std::vector<double>& upper, double cut) {
+    const std::vector<double>& upper, double cut, bool follow_ridge) {
   std::vector<std::pair<double, double>> intervals;
   std::vector<bool> threshold;
   for (int i : estimated) threshold.push_back(HasThreshold(engine, i, estimate));
@@ -81,7 +81,7 @@ std::vector<std::pair<double, double>> ConditionalIntervals(
         {Crossing(f, estimate[i], lower[i], cut), Crossing(f, estimate[i], upper[i], cut)});
   }
   std::vector<std::pair<double, double>> widened = intervals;
-  for (size_t a = 0; a < estimated.size(); ++a) {
+  for (size_t a = 0; a < estimated.size() && follow_ridge; ++a) {
     if (!threshold[a]) continue;
     for (size_t b = 0; b < estimated.size(); ++b) {
       if (b == a || !threshold[b]) continue;
@@ -118,8 +118,10 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   const double given_value = engine.Evaluate(estimate).log_likelihood;
   double best = given_value;
   for (int restart = 0;; ++restart) {
-    u.intervals = ConditionalIntervals(engine, estimate, estimated, lower, upper, best - cut_drop);
-      if (!options.full_profile) break;
+    // The full profiles follow the ridges themselves: no widening needed for them.
+    u.intervals = ConditionalIntervals(engine, estimate, estimated, lower, upper,
+                                       best - cut_drop, !options.full_profile);
+    if (!options.full_profile) break;
     // The full profiles; a higher point met on the way means the estimate was not the
     // maximum: the intervals start again from there, against its cut.
     std::vector<double> better = estimate;
