@@ -194,6 +194,7 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
       fit.at_estimate = engine.Evaluate(fit.estimate.params);
       fit.estimate.log_likelihood = fit.at_estimate.log_likelihood;
       fit.estimate.summary.final_value = fit.at_estimate.log_likelihood;
+      fit.profile_improvement = u.improvement;
       std::ostringstream s;
       s << "; the profile intervals then found a point " << u.improvement
         << " nats higher, which is reported instead";

@@ -48,6 +48,9 @@ struct FitResult {
   LikelihoodResult at_estimate;        // the engine's full report at the estimate
   std::map<std::string, double> truth;  // as recorded in the dataset
   double setup_seconds = 0.0;           // building the engine's cache
+  // > 0 when the full profiles met a point that much more likely (nats) than the
+  // estimator's and `estimate` was moved there (estimators/uncertainty.h).
+  double profile_improvement = 0.0;
   // Percentile intervals and standard errors over trajectories, in `estimated` order;
   // empty unless FitOptions::bootstrap.
   BootstrapResult bootstrap;

@@ -120,6 +120,7 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
       {"standard_error_hessian", se},
       {"standard_error_sandwich", se_sandwich},
       {"interval_method", fit.estimate.interval_method},
+      {"profile_improvement", fit.profile_improvement},
       {"truth", fit.truth},
       {"log_likelihood", fit.estimate.log_likelihood},
       {"standard_error", fit.at_estimate.standard_error},

@@ -96,6 +96,10 @@ void AddEstimateCommand(CLI::App& app) {
         std::printf("%-10s %14s %14.6f %12s   %s\n", name.c_str(), "-", e, "-", columns.c_str());
     }
     std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
+    if (fit.profile_improvement > 0.0)
+      std::printf("the profile intervals found a point %.6g nats more likely than the "
+                  "estimator's; that point is the estimate above\n",
+                  fit.profile_improvement);
     if (boot) std::printf("%s\n", fit.bootstrap.BriefReport().c_str());
   });
 }

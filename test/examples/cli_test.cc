@@ -210,6 +210,22 @@ TEST_F(CliTest, EstimateReportsIntervalsAndCorrelation) {
     EXPECT_GT(j["standard_error_hessian"][name].get<double>(), 0.0) << name;
     EXPECT_GT(j["standard_error_sandwich"][name].get<double>(), 0.0) << name;
   }
+  EXPECT_GE(j["profile_improvement"].get<double>(), 0.0);
+}
+
+// A budget too small for CEM to finish: the full profiles go on to a more likely
+// point, and both outputs say so.
+TEST_F(CliTest, EstimateReportsAnImprovementFoundByTheProfiles) {
+  const std::string args = "estimate --data " + Data().string() +
+                           " --estimator cem --params r_obs,theta_obs,p_obs --max-evaluations 64";
+  const CommandResult r = Glimpse(args + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["profile_improvement"].get<double>(), 0.0);
+  EXPECT_THAT(j["message"].get<std::string>(), HasSubstr("profile intervals then found a point"));
+  const CommandResult table = Glimpse(args);
+  ASSERT_EQ(table.status, 0) << table.err;
+  EXPECT_THAT(table.out, HasSubstr("the profile intervals found a point"));
 }
 
 TEST_F(CliTest, EvaluateRejectsABadEstimateFile) {
