@@ -13,6 +13,7 @@ void AddRolloutCommand(CLI::App& app) {
   struct Args {
     std::string model, scenario = "paper-policy", sampler;
     int trajectories = 100, threads = 0, executed = 0;
+    double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
     uint64_t seed = 1000;
     bool json = false;
@@ -28,6 +29,9 @@ void AddRolloutCommand(CLI::App& app) {
   auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability");
   cmd->add_option("--seed", args->seed, "seed of layouts, detections and diffusion noise (default 1000)");
   cmd->add_option("--sampler", args->sampler, "ddpm, ddim-K, hybrid, hybrid-K-M (default: the model's)");
+  cmd->add_option("--temperature", args->temperature,
+                  "scale of the sampler's normal draws: 1 samples the learned distribution, "
+                  "0 is the deterministic mean path (default 1)");
   cmd->add_option("--executed-actions", args->executed,
                   "actions executed per decision (default: the model's)");
   cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
@@ -44,7 +48,8 @@ void AddRolloutCommand(CLI::App& app) {
     if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
     if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
-    const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed);
+    const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
+                                 args->temperature);
     RolloutOptions options;
     options.seed = args->seed;
     options.trajectories = args->trajectories;
@@ -67,6 +72,7 @@ void AddRolloutCommand(CLI::App& app) {
       j["observation"] = scenario.truth;
       j["sampler"] = args->sampler.empty() ? policy.model().policy.sampler : args->sampler;
       j["executed_actions"] = policy.model().policy.executed_actions;
+      j["temperature"] = args->temperature;
       j["decisions_per_second"] = c.decisions_per_second;
       j["seed"] = args->seed;
       std::printf("%s\n", j.dump(2).c_str());

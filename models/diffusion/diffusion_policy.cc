@@ -1,6 +1,9 @@
 #include "models/diffusion/diffusion_policy.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace glimpse {
 namespace {
@@ -20,14 +23,20 @@ DiffusionModel Validated(DiffusionModel model, int executed_actions) {
 }  // namespace
 
 DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sampler,
-                                 int executed_actions)
+                                 int executed_actions, double temperature)
     : model_(std::make_shared<const DiffusionModel>(
           Validated(std::move(model), executed_actions))),
       schedule_(model_->policy.diffusion_steps),
       plan_(PlanFromName(schedule_, sampler.empty() ? model_->policy.sampler : sampler)),
+      temperature_(static_cast<float>(temperature)),
       net_(model_->unet, model_->weights),
       cond_(model_->unet.cond_dim),
-      eps_(ActionsSize()) {}
+      eps_(ActionsSize()),
+      scaled_(ActionsSize()) {
+  if (!(std::isfinite(temperature) && temperature >= 0.0))
+    throw std::invalid_argument("diffusion policy: temperature = " + std::to_string(temperature) +
+                                "; must be finite and >= 0");
+}
 
 void DiffusionPolicy::Plan(std::span<const ObservationFrame> history,
                            std::span<const float> normals, std::span<float> actions) {
@@ -38,10 +47,18 @@ void DiffusionPolicy::Plan(std::span<const ObservationFrame> history,
                                 " normal draws");
   EncodeHistory(history, model_->observation, cond_);
   net_.SetCondition(cond_);
-  std::copy(normals.begin(), normals.begin() + n, actions.begin());
+  // At temperature 1 the draws are used as they are (no copy, the same bits).
+  auto draws = [&](size_t k) -> std::span<const float> {
+    const std::span<const float> z = normals.subspan(k * n, n);
+    if (temperature_ == 1.0f) return z;
+    for (size_t i = 0; i < n; ++i) scaled_[i] = temperature_ * z[i];
+    return scaled_;
+  };
+  const std::span<const float> start = draws(0);
+  std::copy(start.begin(), start.end(), actions.begin());
   for (size_t j = 0; j < plan_.size(); ++j) {
     net_.PredictNoise(plan_[j].t, actions, eps_);
-    schedule_.Apply(plan_[j], eps_, actions, normals.subspan((j + 1) * n, n));
+    schedule_.Apply(plan_[j], eps_, actions, draws(j + 1));
   }
   model_->normalizer.Unnormalize(actions);
 }

@@ -6,7 +6,7 @@
 // horizon displacements (dx, dy, dpsi), each over action_stride simulation steps, of
 // which the caller executes the first executed_actions. Randomness is an input: the
 // caller passes the standard normal draws (NormalsPerDecision() of them), so a roll-out
-// is a pure function of its seed.
+// is a pure function of its seed; a temperature below 1 scales them down.
 //
 //   DiffusionPolicy policy(ReadDiffusionModel("policy.gdp"), "hybrid");
 //   std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
@@ -31,11 +31,18 @@ class DiffusionPolicy {
   // more often reacts sooner to newly detected obstacles, at more decisions per
   // roll-out). Throws std::invalid_argument on an invalid model, an unknown sampler
   // or executed_actions outside [0, horizon].
+  //
+  // `temperature` scales every normal draw of the sampler (the starting sample and the
+  // DDPM steps' noise), as Diffuser's low-temperature sampling does (Janner et al.
+  // 2022): 1 samples the learned distribution, 0 gives the deterministic decision
+  // that follows the mean path from x = 0 (DDIM steps are then exact, DDPM steps add
+  // nothing). Must be finite and >= 0.
   explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "",
-                           int executed_actions = 0);
+                           int executed_actions = 0, double temperature = 1.0);
 
   const DiffusionModel& model() const { return *model_; }
   const std::vector<SamplerStep>& plan() const { return plan_; }
+  double temperature() const { return temperature_; }
   int NormalsPerDecision() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
   int ActionsSize() const { return model_->unet.horizon * model_->unet.action_dim; }
 
@@ -48,8 +55,9 @@ class DiffusionPolicy {
   std::shared_ptr<const DiffusionModel> model_;
   NoiseSchedule schedule_;
   std::vector<SamplerStep> plan_;
+  float temperature_;
   UnetForward net_;
-  std::vector<float> cond_, eps_;
+  std::vector<float> cond_, eps_, scaled_;
 };
 
 }  // namespace glimpse

@@ -1,0 +1,82 @@
+// Tests for models/diffusion/diffusion_policy.h on a small random network: the
+// sampling temperature scales the draws exactly, 0 makes a decision independent of
+// them, and a bad temperature is refused.
+#include "models/diffusion/diffusion_policy.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "test/models/diffusion/unet_test_weights.h"
+
+namespace glimpse {
+namespace {
+
+DiffusionModel SmallModel() {
+  DiffusionModel m;
+  m.observation.max_obstacles = 1;
+  m.unet = SmallUnetConfig();
+  m.unet.cond_dim = m.observation.cond_dim();
+  m.normalizer = ActionNormalizer({-1, -2, -0.1}, {1, 2, 0.1});
+  m.policy.executed_actions = 4;
+  m.weights = RandomUnetWeights(m.unet, 7, 0.3f);
+  return m;
+}
+
+std::vector<ObservationFrame> History() {
+  ObservationFrame f;
+  f.state.position = Vec2(100.0, 120.0);
+  f.goal = Vec2(600.0, 400.0);
+  return {f, f};
+}
+
+std::vector<float> Normals(const DiffusionPolicy& policy, uint32_t seed, float scale = 1.0f) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal;
+  std::vector<float> z(policy.NormalsPerDecision());
+  for (float& v : z) v = scale * normal(rng);
+  return z;
+}
+
+std::vector<float> Decide(DiffusionPolicy& policy, const std::vector<float>& normals) {
+  std::vector<float> actions(policy.ActionsSize());
+  policy.Plan(History(), normals, actions);
+  return actions;
+}
+
+TEST(DiffusionPolicyTest, TemperatureScalesEveryDraw) {
+  // The hybrid sampler's DDPM steps use the draws after the first block too.
+  DiffusionPolicy hot(SmallModel(), "hybrid"), half(SmallModel(), "hybrid", 0, 0.5);
+  EXPECT_EQ(hot.temperature(), 1.0);
+  // Temperature 0.5 on z is temperature 1 on 0.5 z, to the bit (0.5 is exact).
+  EXPECT_EQ(Decide(half, Normals(half, 3)), Decide(hot, Normals(hot, 3, 0.5f)));
+  EXPECT_NE(Decide(half, Normals(half, 3)), Decide(hot, Normals(hot, 3)));
+}
+
+TEST(DiffusionPolicyTest, TemperatureZeroIgnoresTheDraws) {
+  DiffusionPolicy cold(SmallModel(), "hybrid", 0, 0.0), hot(SmallModel(), "hybrid");
+  const std::vector<float> a = Decide(cold, Normals(cold, 1)), b = Decide(cold, Normals(cold, 2));
+  EXPECT_EQ(a, b);
+  // ... and is the decision from all-zero draws at any temperature.
+  EXPECT_EQ(a, Decide(hot, std::vector<float>(hot.NormalsPerDecision(), 0.0f)));
+  EXPECT_NE(Decide(hot, Normals(hot, 1)), Decide(hot, Normals(hot, 2)));
+}
+
+TEST(DiffusionPolicyTest, RejectsABadTemperature) {
+  for (double t : {-0.1, std::numeric_limits<double>::quiet_NaN(),
+                   std::numeric_limits<double>::infinity()}) {
+    try {
+      DiffusionPolicy(SmallModel(), "hybrid", 0, t);
+      ADD_FAILURE() << "accepted temperature " << t;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("temperature"));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace glimpse
