@@ -107,18 +107,8 @@ double FullProfile::operator()(double v) {
         value = c.values[c.ArgMax()];
         point[j] = c.Best();
       } else {
-        EstimationProblem problem;
-        problem.objective = [this](const std::vector<double>& p) {
-          return ObjectiveValue{engine_.Evaluate(p).log_likelihood, 0.0};
-        };
-        for (size_t i = 0; i < point.size(); ++i)
-          problem.names.push_back("parameter " + std::to_string(i));
-        problem.estimated = others;
-        problem.lower = lo;
-        problem.upper = hi;
-        problem.start = point;
-        problem.likelihood = &engine_;
-        const EstimateResult fit = ProfileEstimator(inner).Estimate(problem, {});
+        const EstimateResult fit =
+            ProfileEstimator(inner).Estimate(LikelihoodProblem(engine_, others, lo, hi, point), {});
         evaluations_ += fit.summary.evaluations;
         value = fit.log_likelihood;
         point = fit.params;

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "inference/profile_likelihood.h"
+#include "inference/trajectory_likelihood.h"
 
 namespace glimpse {
 namespace {
@@ -22,6 +23,23 @@ bool ProfileEstimator::Options::IsValid(std::string* why) const {
   if (!(tolerance > 0.0)) return *why = "tolerance must be > 0", false;
   if (!(line_search_tolerance > 0.0)) return *why = "line_search_tolerance must be > 0", false;
   return true;
+}
+
+EstimationProblem LikelihoodProblem(const TrajectoryLikelihood& engine,
+                                    std::vector<int> estimated, std::vector<double> lower,
+                                    std::vector<double> upper, std::vector<double> start) {
+  EstimationProblem problem;
+  problem.objective = [&engine](const std::vector<double>& p) {
+    return ObjectiveValue{engine.Evaluate(p).log_likelihood, 0.0};
+  };
+  for (const ParameterSpec& spec : engine.model().observation->parameters())
+    problem.names.push_back(spec.name);
+  problem.estimated = std::move(estimated);
+  problem.lower = std::move(lower);
+  problem.upper = std::move(upper);
+  problem.start = std::move(start);
+  problem.likelihood = &engine;
+  return problem;
 }
 
 double BrentMaximum(const std::function<double(double)>& f, double lo, double hi,

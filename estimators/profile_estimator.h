@@ -43,6 +43,13 @@ class ProfileEstimator final : public Estimator {
   Options options_;
 };
 
+// The problem of maximising `engine`'s exact log-likelihood over `estimated` inside
+// [lower, upper] from `start` (full vectors), with the model's parameter names: what
+// the full profiles and the uncertainty's restarts hand to a ProfileEstimator.
+EstimationProblem LikelihoodProblem(const TrajectoryLikelihood& engine,
+                                    std::vector<int> estimated, std::vector<double> lower,
+                                    std::vector<double> upper, std::vector<double> start);
+
 // Brent's method (golden section with parabolic steps) for the maximum of f on
 // [lo, hi], to `tolerance` (absolute) for a unimodal f; counts evaluations into
 // *evaluations. On a smooth maximum it needs a few evaluations per digit where golden

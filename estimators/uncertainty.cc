@@ -54,10 +54,11 @@ double ProfileCut(double level) {
 
 namespace {
 
-// Each parameter's interval with the others at the estimate, widened (if
-// `follow_ridge`) for pairs of threshold parameters (the cone's corner couples r_obs and theta_obs) by the exact
-// profiles taken with the other held at its interval's ends, against the same cut:
-// that follows the ridge of the joint region which holding the other fixed misses.
+// Each parameter's interval with the others at the estimate. With `follow_ridge`,
+// pairs of threshold parameters (the cone's corner couples r_obs and theta_obs) are
+// widened by the exact profiles taken with the other held at its interval's ends,
+// against the same cut: that follows the ridge of the joint region which holding the
+// other fixed misses.
 std::vector<std::pair<double, double>> ConditionalIntervals(
     const TrajectoryLikelihood& engine, const std::vector<double>& estimate,
     const std::vector<int>& estimated, const std::vector<double>& lower,
@@ -145,17 +146,8 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
       break;
     // The profiles' point is a maximum along their parameter only: the exact sweeps
     // (with their diagonal probes) take it on to a maximum of all of them.
-    EstimationProblem problem;
-    problem.objective = [&engine](const std::vector<double>& p) {
-      return ObjectiveValue{engine.Evaluate(p).log_likelihood, 0.0};
-    };
-    for (size_t i = 0; i < lower.size(); ++i) problem.names.push_back("parameter " + std::to_string(i));
-    problem.estimated = estimated;
-    problem.lower = lower;
-    problem.upper = upper;
-    problem.start = better;
-    problem.likelihood = &engine;
-    const EstimateResult polished = ProfileEstimator().Estimate(problem, {});
+    const EstimateResult polished =
+        ProfileEstimator().Estimate(LikelihoodProblem(engine, estimated, lower, upper, better), {});
     if (polished.log_likelihood > better_value)
       better = polished.params, better_value = polished.log_likelihood;
     estimate = better;
