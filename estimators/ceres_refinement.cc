@@ -15,6 +15,8 @@ namespace {
 // Half-width, as a fraction of the bounds, of the hard-likelihood search around the
 // smooth optimum for parameters without thresholds (p_obs).
 constexpr double kFinishWindow = 0.02;
+// The same for the exact profiles of threshold parameters (r_obs, theta_obs).
+constexpr double kThresholdFinishWindow = 0.05;
 
 double Logistic(double u) { return 1.0 / (1.0 + std::exp(-u)); }
 
@@ -146,8 +148,11 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     summary.message += "; stopped at max_evaluations = " + std::to_string(budget) +
                        (options_.finish_on_hard ? ", before the hard finish" : "");
   } else if (options_.finish_on_hard) {
-    // Exact sweeps on the hard likelihood: the full profile for threshold parameters,
-    // golden section within kFinishWindow of the smooth optimum for the others.
+    // Exact sweeps on the hard likelihood around the smooth optimum: Brent's line
+    // search within kFinishWindow for parameters without thresholds (p_obs); exact
+    // profiles for the others, over kThresholdFinishWindow of the box, widened while
+    // the best piece reaches the window's edge (a sweep over the whole box costs one
+    // update per crossing in it, most of a chain's time).
     EstimationProblem finish = problem;
     finish.start = result.params;
     for (int i : problem.estimated) {
@@ -158,7 +163,9 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     }
     EstimatorOptions rest = options;
     rest.max_evaluations = budget - used() - 1;
-    const EstimateResult hard = ProfileEstimator().Estimate(finish, rest);
+    ProfileEstimator::Options sweeps;
+    sweeps.threshold_window = kThresholdFinishWindow;
+    const EstimateResult hard = ProfileEstimator(sweeps).Estimate(finish, rest);
     result.params = hard.params;
     summary.evaluations += hard.summary.evaluations;
     summary.message += "; then exact sweeps on the hard likelihood: " + hard.summary.message;

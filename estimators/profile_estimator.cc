@@ -22,6 +22,7 @@ bool ProfileEstimator::Options::IsValid(std::string* why) const {
   if (max_sweeps < 1) return *why = "max_sweeps must be >= 1", false;
   if (!(tolerance > 0.0)) return *why = "tolerance must be > 0", false;
   if (!(line_search_tolerance > 0.0)) return *why = "line_search_tolerance must be > 0", false;
+  if (!(threshold_window > 0.0)) return *why = "threshold_window must be > 0", false;
   return true;
 }
 
@@ -147,8 +148,17 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
       const double before = x[i];
       if (HasThreshold(engine, i, x)) {
-        x[i] = ExactProfile(engine, x, i, lo, hi).Best();
-        ++summary.evaluations;  // one sweep costs about one evaluation
+        for (double w = options_.threshold_window * width;; w *= 2.0) {
+          const double a = std::max(lo, x[i] - w), b = std::min(hi, x[i] + w);
+          const ProfileCurve c = ExactProfile(engine, x, i, a, b);
+          ++summary.evaluations;  // one sweep costs about one evaluation
+          const auto [piece_lo, piece_hi] = c.Piece(c.ArgMax());
+          const bool truncated = (piece_lo <= a && a > lo) || (piece_hi >= b && b < hi);
+          if (!truncated || (a == lo && b == hi)) {
+            x[i] = c.Best();
+            break;
+          }
+        }
       } else {
         auto f = [&](double v) {
           std::vector<double> p = x;

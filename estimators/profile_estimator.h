@@ -26,6 +26,12 @@ class ProfileEstimator final : public Estimator {
     // The diagonal probes after a sweep that moved nothing (see above); off where no
     // two threshold parameters are estimated together and nothing couples them.
     bool diagonal_probes = true;
+    // Half-width, as a fraction of the bounds, of the range each exact profile sweeps
+    // around the current value, doubled while the best piece reaches the range's edge;
+    // 1 (the default) sweeps the whole box, which finds the best piece along each axis
+    // globally. A sweep costs one update per crossing in its range, so a local finish
+    // (the Ceres chain's) sweeps a window.
+    double threshold_window = 1.0;
     bool IsValid(std::string* why) const;
   };
 

@@ -117,6 +117,22 @@ TEST(ProfileEstimatorTest, SweepsNeverLoseAndLandNearTheTruth) {
   }
 }
 
+// A small window widens until the best piece lies inside it: from a start 5 and 0.05
+// off, sweeping 0.1% of the box at first, the sweeps still reach the same maximum as
+// sweeps over the whole box.
+TEST(ProfileEstimatorTest, AWindowedSweepWidensToTheSameMaximum) {
+  const TrajectoryLikelihood engine = MakeEngine(SmallData(1));
+  const std::vector<double> far = {kTruth[0] + 5.0, kTruth[1] - 0.05, 0.6};
+  ProfileEstimator::Options windowed;
+  windowed.threshold_window = 1e-3;
+  const EstimateResult whole = ProfileEstimator().Estimate(JointProblem(engine, far), {});
+  const EstimateResult local = ProfileEstimator(windowed).Estimate(JointProblem(engine, far), {});
+  EXPECT_NEAR(local.log_likelihood, whole.log_likelihood,
+              kSameValueRelativeTolerance * std::abs(whole.log_likelihood));
+  for (int i = 0; i < 2; ++i)
+    EXPECT_NEAR(local.params[i], kTruth[i], kConeRelativeTolerance * kTruth[i]) << i;
+}
+
 TEST(ProfileEstimatorTest, FixedParametersStayFixed) {
   const auto engine = MakeEngine(SmallData(1));
   EstimationProblem p = JointProblem(engine, {42.0, 0.45, 0.7});
@@ -223,6 +239,9 @@ TEST(ProfileEstimatorTest, OptionsValidationNamesTheOption) {
   o = {};
   o.tolerance = std::nan("");
   EXPECT_THAT(WhyInvalid(o), HasSubstr("tolerance"));
+  o = {};
+  o.threshold_window = 0.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("threshold_window"));
 }
 
 TEST(ProfileEstimatorTest, EstimateRefusesBadOptionsAndAMissingEngine) {
