@@ -9,25 +9,13 @@
 #include <fstream>
 #include <sstream>
 
-#include "test/models/diffusion/unet_test_weights.h"
+#include "test/models/diffusion/small_diffusion_model.h"
 
 namespace glimpse {
 namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
-
-DiffusionModel SmallModel() {
-  DiffusionModel m;
-  m.observation.max_obstacles = 1;
-  m.unet = SmallUnetConfig();
-  m.unet.cond_dim = m.observation.cond_dim();
-  m.normalizer = ActionNormalizer({-1, -2, -0.1}, {1, 2, 0.1});
-  m.policy.executed_actions = 4;
-  m.training_json = R"({"note":"test"})";
-  m.weights = RandomUnetWeights(m.unet, 7, 0.3f);
-  return m;
-}
 
 class DiffusionModelFileTest : public ::testing::Test {
  protected:
@@ -50,7 +38,7 @@ class DiffusionModelFileTest : public ::testing::Test {
 };
 
 TEST_F(DiffusionModelFileTest, RoundTripIsExact) {
-  const DiffusionModel m = SmallModel();
+  const DiffusionModel m = SmallDiffusionModel();
   WriteDiffusionModel(Path("m.gdp"), m, false);
   const DiffusionModel r = ReadDiffusionModel(Path("m.gdp"));
   EXPECT_EQ(r.unet, m.unet);
@@ -67,7 +55,7 @@ TEST_F(DiffusionModelFileTest, RoundTripIsExact) {
 }
 
 TEST_F(DiffusionModelFileTest, CrossAttentionRoundTripIsExact) {
-  DiffusionModel m = SmallModel();
+  DiffusionModel m = SmallDiffusionModel();
   m.unet.conditioning = UnetConditioning::kCrossAttention;
   m.unet.attention_heads = 2;
   m.unet.cond_tokens = m.observation.observation_steps;
@@ -98,7 +86,7 @@ std::string ReplaceInHeader(const std::string& bytes, const std::string& from,
 }
 
 TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused) {
-  WriteDiffusionModel(Path("m.gdp"), SmallModel(), false);
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
   const std::string good = Bytes(Path("m.gdp"));
   const std::string field = R"("conditioning":"film",)";
   // As written before the field existed.
@@ -106,7 +94,7 @@ TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused)
   ASSERT_EQ(Bytes(Path("old.gdp")).find("conditioning"), std::string::npos);
   const DiffusionModel r = ReadDiffusionModel(Path("old.gdp"));
   EXPECT_EQ(r.unet.conditioning, UnetConditioning::kFilm);
-  EXPECT_EQ(r.unet, SmallModel().unet);
+  EXPECT_EQ(r.unet, SmallDiffusionModel().unet);
 
   Put(Path("other.gdp"), ReplaceInHeader(good, field, R"("conditioning":"attn!",)"));
   try {
@@ -120,9 +108,9 @@ TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused)
 
 TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
   Put(Path("m.gdp"), "mine");
-  EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallModel(), false), std::runtime_error);
+  EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false), std::runtime_error);
   EXPECT_EQ(Bytes(Path("m.gdp")), "mine");
-  WriteDiffusionModel(Path("m.gdp"), SmallModel(), true);
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), true);
   EXPECT_NO_THROW(ReadDiffusionModel(Path("m.gdp")));
 }
 
@@ -139,7 +127,7 @@ TEST_F(DiffusionModelFileTest, RefusesMissingCorruptCutAndOtherVersions) {
   Put(Path("text.gdp"), "this is not a model at all, just text");
   EXPECT_THAT(message(Path("text.gdp")), HasSubstr("magic"));
 
-  WriteDiffusionModel(Path("m.gdp"), SmallModel(), false);
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
   const std::string good = Bytes(Path("m.gdp"));
   Put(Path("cut.gdp"), good.substr(0, good.size() - 100));
   EXPECT_THAT(message(Path("cut.gdp")), HasSubstr("cut short"));
@@ -157,7 +145,7 @@ TEST_F(DiffusionModelFileTest, RefusesMissingCorruptCutAndOtherVersions) {
 }
 
 TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
-  DiffusionModel m = SmallModel();
+  DiffusionModel m = SmallDiffusionModel();
   m.unet.cond_dim += 1;
   std::string why;
   EXPECT_FALSE(m.IsValid(&why));

@@ -11,21 +11,10 @@
 #include <random>
 #include <vector>
 
-#include "test/models/diffusion/unet_test_weights.h"
+#include "test/models/diffusion/small_diffusion_model.h"
 
 namespace glimpse {
 namespace {
-
-DiffusionModel SmallModel() {
-  DiffusionModel m;
-  m.observation.max_obstacles = 1;
-  m.unet = SmallUnetConfig();
-  m.unet.cond_dim = m.observation.cond_dim();
-  m.normalizer = ActionNormalizer({-1, -2, -0.1}, {1, 2, 0.1});
-  m.policy.executed_actions = 4;
-  m.weights = RandomUnetWeights(m.unet, 7, 0.3f);
-  return m;
-}
 
 std::vector<ObservationFrame> History() {
   ObservationFrame f;
@@ -50,7 +39,7 @@ std::vector<float> Decide(DiffusionPolicy& policy, const std::vector<float>& nor
 
 TEST(DiffusionPolicyTest, TemperatureScalesEveryDraw) {
   // The hybrid sampler's DDPM steps use the draws after the first block too.
-  DiffusionPolicy hot(SmallModel(), "hybrid"), half(SmallModel(), "hybrid", 0, 0.5);
+  DiffusionPolicy hot(SmallDiffusionModel(), "hybrid"), half(SmallDiffusionModel(), "hybrid", 0, 0.5);
   EXPECT_EQ(hot.temperature(), 1.0);
   // Temperature 0.5 on z is temperature 1 on 0.5 z, to the bit (0.5 is exact).
   EXPECT_EQ(Decide(half, Normals(half, 3)), Decide(hot, Normals(hot, 3, 0.5f)));
@@ -58,7 +47,7 @@ TEST(DiffusionPolicyTest, TemperatureScalesEveryDraw) {
 }
 
 TEST(DiffusionPolicyTest, TemperatureZeroIgnoresTheDraws) {
-  DiffusionPolicy cold(SmallModel(), "hybrid", 0, 0.0), hot(SmallModel(), "hybrid");
+  DiffusionPolicy cold(SmallDiffusionModel(), "hybrid", 0, 0.0), hot(SmallDiffusionModel(), "hybrid");
   const std::vector<float> a = Decide(cold, Normals(cold, 1)), b = Decide(cold, Normals(cold, 2));
   EXPECT_EQ(a, b);
   // ... and is the decision from all-zero draws at any temperature.
@@ -70,7 +59,7 @@ TEST(DiffusionPolicyTest, RejectsABadTemperature) {
   for (double t : {-0.1, std::numeric_limits<double>::quiet_NaN(),
                    std::numeric_limits<double>::infinity()}) {
     try {
-      DiffusionPolicy(SmallModel(), "hybrid", 0, t);
+      DiffusionPolicy(SmallDiffusionModel(), "hybrid", 0, t);
       ADD_FAILURE() << "accepted temperature " << t;
     } catch (const std::invalid_argument& e) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr("temperature"));
