@@ -33,10 +33,10 @@ class FullProfile {
  public:
   // `lower`, `upper`: full vectors inside the engine's box; `estimate` the starting
   // maximiser, `estimated` the indices searched, `index` one of them. `scales` (a full
-  // vector, or empty for the box widths) sizes the line searches of the smooth
-  // parameters: each searches +/- 2 scales around its last maximiser, to 1e-3 of a
-  // scale, widening while its maximum sits at the bracket's edge. The conditional
-  // intervals' widths are the natural scales.
+  // vector, or empty for the box widths) sizes the searches of the other parameters
+  // around their last maximiser: a smooth one +/- 2 scales to 1e-3 of a scale, a
+  // threshold one +/- 8 scales, each widened while its maximum sits near the
+  // bracket's edge. The conditional intervals' widths are the natural scales.
   FullProfile(const TrajectoryLikelihood& engine, std::vector<double> estimate,
               std::vector<int> estimated, std::vector<double> lower,
               std::vector<double> upper, int index, std::vector<double> scales = {});
@@ -77,12 +77,14 @@ class FullProfile {
   int evaluations_ = 0;
 };
 
-// The interval {v : profile(v) >= cut} around the estimate, found by steps doubling
-// outwards from the ends of `conditional` (which the full interval contains) until
-// the profile falls below the cut, then bisection to `relative_tolerance` of the
-// conditional interval's width. For a threshold parameter, the exact conditional profile at
-// the last point inside closes each end on a piece boundary; a smooth parameter's ends
-// are found by regula falsi (Illinois) instead, which converges in a few steps there.
+// The interval {v : profile(v) >= cut} around the estimate, grown from `conditional`
+// (which the full interval contains). A threshold parameter first looks just across
+// each conditional end (a piece boundary, where its step function drops) and stops
+// there if the profile is below the cut; otherwise, as for a smooth parameter, steps
+// double outwards until the profile falls below the cut. The crossing is then found
+// to `relative_tolerance` of the conditional width: by bisection for a threshold,
+// whose exact conditional profile through the last point inside then closes the end
+// on a piece boundary, and by TOMS 748 (level_crossing.h) for a smooth parameter.
 std::pair<double, double> FullProfileInterval(FullProfile& profile,
                                               std::pair<double, double> conditional,
                                               double cut, double relative_tolerance = 0.01);
