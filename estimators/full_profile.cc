@@ -19,11 +19,9 @@ namespace {
 constexpr double kBracketScales = 2.0;
 constexpr double kThresholdBracketScales = 8.0;
 constexpr double kLineSearchScale = 1e-3;
-// A maximiser this close to its bracket's edge (fraction of the bracket) may lie
-// beyond it: the search is repeated on a bracket twice as wide. A threshold's best
-// piece is cut by the bracket, so its midpoint says less: a quarter of the bracket.
+// A smooth maximiser this close to its bracket's edge (fraction of the bracket) may
+// lie beyond it: the search is repeated on a bracket twice as wide.
 constexpr double kEdgeFraction = 0.01;
-constexpr double kThresholdEdgeFraction = 0.25;
 constexpr int kMaxWidenings = 8;
 // Searches end at this fraction of the box, whatever the interval.
 constexpr double kMinimumResolution = 1e-9;
@@ -83,45 +81,55 @@ double FullProfile::operator()(double v) {
     value = engine_.Evaluate(point).log_likelihood;
     ++evaluations_;
   } else {
-    // Every other parameter searches a bracket around its last maximiser (an exact
-    // sweep over a whole box costs one update per crossing in it), widened while the
-    // maximiser sits near a bracket edge that is not the box's.
+    // Every other parameter searches around its last maximiser. A threshold one
+    // sweeps kThresholdBracketScales scales, widened while its best piece is cut
+    // (ExactProfileAround: a sweep over the whole box costs one update per crossing
+    // in it); a smooth one line-searches a bracket of kBracketScales scales, widened
+    // while its maximiser sits near an edge that is not the box's.
     std::vector<double> half(point.size(), 0.0), lo = lower_, hi = upper_;
-    for (int j : others)
-      half[j] = (threshold[j] ? kThresholdBracketScales : kBracketScales) * scales_[j];
     ProfileEstimator::Options inner;
     inner.line_search_tolerance = kLineSearchScale / (2.0 * kBracketScales);
     // The diagonal probes cost 16 evaluations a point and changed no interval of the
     // 50-dataset coverage study (test/estimators/uncertainty_test.cc): off.
     inner.diagonal_probes = false;
-    for (int widening = 0;; ++widening) {
-      for (int j : others) {
-        lo[j] = std::max(lower_[j], point[j] - half[j]);
-        hi[j] = std::min(upper_[j], point[j] + half[j]);
-      }
-      if (others.size() == 1 && threshold[others[0]]) {
-        // One threshold parameter left: its exact profile is the exact maximum over it.
-        const int j = others[0];
-        const ProfileCurve c = ExactProfile(engine_, point, j, lo[j], hi[j]);
-        ++evaluations_;
-        value = c.values[c.ArgMax()];
-        point[j] = c.Best();
+    std::vector<int> smooth;
+    for (int j : others) {
+      const double box = upper_[j] - lower_[j];
+      if (threshold[j]) {
+        half[j] = kThresholdBracketScales * scales_[j];
+        inner.threshold_window = std::min(inner.threshold_window, half[j] / box);
       } else {
-        const EstimateResult fit =
-            ProfileEstimator(inner).Estimate(LikelihoodProblem(engine_, others, lo, hi, point), {});
+        half[j] = kBracketScales * scales_[j];
+        smooth.push_back(j);
+      }
+    }
+    if (others.size() == 1 && threshold[others[0]]) {
+      // One threshold parameter left: its exact profile is the exact maximum over it.
+      const int j = others[0];
+      const ProfileCurve c =
+          ExactProfileAround(engine_, point, j, lower_[j], upper_[j], half[j], &evaluations_);
+      value = c.values[c.ArgMax()];
+      point[j] = c.Best();
+    } else {
+      for (int widening = 0;; ++widening) {
+        for (int j : smooth) {
+          lo[j] = std::max(lower_[j], point[j] - half[j]);
+          hi[j] = std::min(upper_[j], point[j] + half[j]);
+        }
+        const EstimateResult fit = ProfileEstimator(inner).Estimate(
+            LikelihoodProblem(engine_, others, lo, hi, point), {});
         evaluations_ += fit.summary.evaluations;
         value = fit.log_likelihood;
         point = fit.params;
+        bool at_edge = false;
+        for (int j : smooth) {
+          const double margin = kEdgeFraction * (hi[j] - lo[j]);
+          const bool low = point[j] - lo[j] < margin && lo[j] > lower_[j];
+          const bool high = hi[j] - point[j] < margin && hi[j] < upper_[j];
+          if (low || high) at_edge = true, half[j] *= 2.0;
+        }
+        if (!at_edge || widening == kMaxWidenings) break;
       }
-      bool at_edge = false;
-      for (int j : others) {
-        const double margin =
-            (threshold[j] ? kThresholdEdgeFraction : kEdgeFraction) * (hi[j] - lo[j]);
-        const bool low = point[j] - lo[j] < margin && lo[j] > lower_[j];
-        const bool high = hi[j] - point[j] < margin && hi[j] < upper_[j];
-        if (low || high) at_edge = true, half[j] *= 2.0;
-      }
-      if (!at_edge || widening == kMaxWidenings) break;
     }
   }
   if (value > best_value_) best_value_ = value, best_point_ = point;

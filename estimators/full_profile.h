@@ -34,9 +34,10 @@ class FullProfile {
   // `lower`, `upper`: full vectors inside the engine's box; `estimate` the starting
   // maximiser, `estimated` the indices searched, `index` one of them. `scales` (a full
   // vector, or empty for the box widths) sizes the searches of the other parameters
-  // around their last maximiser: a smooth one +/- 2 scales to 1e-3 of a scale, a
-  // threshold one +/- 8 scales, each widened while its maximum sits near the
-  // bracket's edge. The conditional intervals' widths are the natural scales.
+  // around their last maximiser: a smooth one +/- 2 scales to 1e-3 of a scale,
+  // widened while its maximum sits near the bracket's edge; a threshold one +/- 8
+  // scales, widened while its best piece is cut (ExactProfileAround). The conditional
+  // intervals' widths are the natural scales.
   FullProfile(const TrajectoryLikelihood& engine, std::vector<double> estimate,
               std::vector<int> estimated, std::vector<double> lower,
               std::vector<double> upper, int index, std::vector<double> scales = {});

@@ -148,17 +148,10 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
       const double before = x[i];
       if (HasThreshold(engine, i, x)) {
-        for (double w = options_.threshold_window * width;; w *= 2.0) {
-          const double a = std::max(lo, x[i] - w), b = std::min(hi, x[i] + w);
-          const ProfileCurve c = ExactProfile(engine, x, i, a, b);
-          ++summary.evaluations;  // one sweep costs about one evaluation
-          const auto [piece_lo, piece_hi] = c.Piece(c.ArgMax());
-          const bool truncated = (piece_lo <= a && a > lo) || (piece_hi >= b && b < hi);
-          if (!truncated || (a == lo && b == hi)) {
-            x[i] = c.Best();
-            break;
-          }
-        }
+        // One sweep costs about one evaluation.
+        x[i] = ExactProfileAround(engine, x, i, lo, hi, options_.threshold_window * width,
+                                  &summary.evaluations)
+                   .Best();
       } else {
         auto f = [&](double v) {
           std::vector<double> p = x;

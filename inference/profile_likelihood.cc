@@ -155,4 +155,18 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
   return curve;
 }
 
+ProfileCurve ExactProfileAround(const TrajectoryLikelihood& engine,
+                                std::span<const double> params, int index, double lower,
+                                double upper, double half_width, int* sweeps) {
+  const double x = params[index];
+  for (double w = half_width;; w *= 2.0) {
+    const double a = std::max(lower, x - w), b = std::min(upper, x + w);
+    ProfileCurve c = ExactProfile(engine, params, index, a, b);
+    if (sweeps != nullptr) ++*sweeps;
+    const auto [piece_lo, piece_hi] = c.Piece(c.ArgMax());
+    const bool cut = (piece_lo <= a && a > lower) || (piece_hi >= b && b < upper);
+    if (!cut || (a == lower && b == upper)) return c;
+  }
+}
+
 }  // namespace glimpse

@@ -45,4 +45,14 @@ bool HasThreshold(const TrajectoryLikelihood& engine, int index,
 ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const double> params,
                           int index, double lower, double upper);
 
+// ExactProfile over [x - half_width, x + half_width] within [lower, upper], x the
+// current value params[index], the half-width doubled while the best piece is cut by
+// the range (it then may go on beyond it). A sweep costs one update per crossing in
+// its range, so a local search sweeps a window; the best piece it returns is the best
+// along the axis near x, not necessarily in the whole of [lower, upper]. Counts the
+// sweeps into *sweeps when given.
+ProfileCurve ExactProfileAround(const TrajectoryLikelihood& engine,
+                                std::span<const double> params, int index, double lower,
+                                double upper, double half_width, int* sweeps = nullptr);
+
 }  // namespace glimpse

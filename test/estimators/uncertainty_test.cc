@@ -69,7 +69,8 @@ TEST(UncertaintyTest, IntervalsCoverTheTruth) {
     const TrajectoryLikelihood engine(data, model, lower, upper, options.likelihood);
     const double at_truth = engine.Evaluate(truth).log_likelihood;
     const double at_fit = engine.Evaluate(fit.estimate.params).log_likelihood;
-    EXPECT_GE(at_fit, at_truth - kSameValueTolerance) << "seed " << seed << " fit " << fit.estimate.params[0] << " " << fit.estimate.params[1] << " " << fit.estimate.params[2] << " " << fit.estimate.summary.message;
+    EXPECT_GE(at_fit, at_truth - kSameValueTolerance)
+        << "seed " << seed << ": " << fit.estimate.summary.message;
     const auto& intervals = fit.estimate.intervals;
     ASSERT_EQ(intervals.size(), 3u);
     for (int k = 0; k < 3; ++k) {
