@@ -120,6 +120,21 @@ TEST(FullProfileTest, TheFullIntervalContainsTheConditionalOne) {
   EXPECT_TRUE(c.improved_estimate.empty());
 }
 
+// The p_obs interval ends where its profile crosses the cut: at or above it at the
+// ends, below it 2% of the width beyond them (the ends are found to 1%).
+TEST(FullProfileTest, ThePObsIntervalEndsWhereItsProfileCrossesTheCut) {
+  const Uncertainty u = EstimateUncertainty(Engine(), MaximumLikelihood(), kAll, kLower, kUpper, {});
+  ASSERT_TRUE(u.improved_estimate.empty());
+  const double cut = Engine().Evaluate(MaximumLikelihood()).log_likelihood - ProfileCut(0.95);
+  FullProfile profile(Engine(), MaximumLikelihood(), kAll, kLower, kUpper, 2);
+  const auto [lo, hi] = u.intervals[2];
+  const double beyond = 0.02 * (hi - lo);
+  EXPECT_GE(profile(lo), cut - kBruteForceTolerance);
+  EXPECT_GE(profile(hi), cut - kBruteForceTolerance);
+  EXPECT_LT(profile(lo - beyond), cut);
+  EXPECT_LT(profile(hi + beyond), cut);
+}
+
 TEST(FullProfileTest, AnEstimateShortOfTheMaximumIsImprovedAndTheIntervalsAgree) {
   const Uncertainty at_maximum =
       EstimateUncertainty(Engine(), MaximumLikelihood(), kAll, kLower, kUpper, {});
