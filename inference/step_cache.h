@@ -15,6 +15,7 @@
 #include <span>
 #include <vector>
 
+#include "inference/subset_marginal.h"  // kRelevantWindow
 #include "models/agent_model.h"
 #include "models/dataset.h"
 
@@ -37,8 +38,6 @@ struct CachedStep {
   uint16_t num_relevant = 0;  // > 0: tabled (log_policy holds 2^n entries); 0: live
   bool tabled() const { return num_relevant > 0; }
 };
-
-inline constexpr double kRelevantWindow = 100.0;
 
 struct StepCache {
   std::vector<CachedStep> steps;        // steps with candidates, grouped by trajectory

@@ -22,20 +22,26 @@ struct StepView {
 };
 
 template <typename LivePolicy>
-double ExactStepTerm(const StepView& view, std::span<const double> q, uint64_t active,
-                     LivePolicy&& live) {
-  if (active == 0) return view.step->log_policy_empty;
+LogScaled ExactStepTermScaled(const StepView& view, std::span<const double> q, uint64_t active,
+                              LivePolicy&& live) {
+  if (active == 0) return {view.step->log_policy_empty, 1.0};
   if (const double* table = view.table) {
     auto log_pi = [table](uint64_t mask) { return table[mask]; };
     // The listed subsets are worth it only when fewer than the 2^|A| to enumerate.
     if (view.relevant.size() < (size_t{1} << std::popcount(active))) {
-      const double sparse =
-          SparseLogMarginal(q, active, view.relevant, view.step->relevant_floor, log_pi);
-      if (!std::isnan(sparse)) return sparse;
+      const LogScaled sparse = SparseLogMarginalScaled(q, active, view.relevant,
+                                                       view.step->relevant_floor, log_pi);
+      if (!std::isnan(sparse.shift)) return sparse;
     }
-    return ExactLogMarginal(q, active, log_pi);
+    return ExactLogMarginalScaled(q, active, log_pi);
   }
-  return ExactLogMarginal(q, active, live);
+  return ExactLogMarginalScaled(q, active, live);
+}
+
+template <typename LivePolicy>
+double ExactStepTerm(const StepView& view, std::span<const double> q, uint64_t active,
+                     LivePolicy&& live) {
+  return ExactStepTermScaled(view, q, active, live).log();
 }
 
 }  // namespace glimpse::internal

@@ -36,15 +36,25 @@ inline constexpr double kNegligibleLog = -700.0;
 // Below this the shifted sum is treated as underflowed.
 inline constexpr double kUnderflow = 1e-280;
 
+// A positive number held as shift + log(scale), the form a marginal has before its
+// final log: a trajectory multiplies its steps' scales and takes one log at the end
+// (LogProduct), where a log per step was a tenth of an evaluation. `scale` is in
+// (kUnderflow, 2^15] when `shift` is finite; a non-finite shift is the value itself.
+struct LogScaled {
+  double shift = 0.0;
+  double scale = 1.0;
+  double log() const { return std::isfinite(shift) ? shift + std::log(scale) : shift; }
+};
+
 template <typename LogPi>
-double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_pi) {
-  if (active == 0) return log_pi(uint64_t{0});
+LogScaled ExactLogMarginalScaled(std::span<const double> q, uint64_t active, LogPi&& log_pi) {
+  if (active == 0) return {log_pi(uint64_t{0}), 1.0};
   double m = -std::numeric_limits<double>::infinity();
   for (uint64_t s = active;; s = (s - 1) & active) {
     m = std::max(m, log_pi(s));
     if (s == 0) break;
   }
-  if (!std::isfinite(m)) return m;
+  if (!std::isfinite(m)) return {m, 1.0};
   double sum = 0.0;
   for (uint64_t s = active;; s = (s - 1) & active) {
     double w = 1.0;
@@ -56,7 +66,7 @@ double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_
     if (shifted > kNegligibleLog) sum += w * std::exp(shifted);  // skip exp's slow underflow
     if (s == 0) break;
   }
-  if (sum > kUnderflow) return m + std::log(sum);
+  if (sum > kUnderflow) return {m, sum};
   // Every subset the weights allow is far below the best one: weigh in logs.
   double best = -std::numeric_limits<double>::infinity();
   std::vector<double> terms;
@@ -70,11 +80,46 @@ double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_
     best = std::max(best, lw);
     if (s == 0) break;
   }
-  if (!std::isfinite(best)) return best;
+  if (!std::isfinite(best)) return {best, 1.0};
   double total = 0.0;
   for (double lw : terms) total += std::exp(lw - best);
-  return best + std::log(total);
+  return {best, total};  // total >= 1: the best term is in it
 }
+
+template <typename LogPi>
+double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_pi) {
+  return ExactLogMarginalScaled(q, active, log_pi).log();
+}
+
+// The sum of many steps' logs, kept as a sum of shifts and a product of scales that is
+// renormalised (frexp) whenever it leaves [2^-64, 2^64], so it never under- or
+// overflows: one log per trajectory instead of one per step.
+class LogProduct {
+ public:
+  void Add(const LogScaled& v) {
+    if (!std::isfinite(v.shift)) {
+      shift_ += v.shift;
+      return;
+    }
+    shift_ += v.shift;
+    product_ *= v.scale;
+    if (product_ < 0x1p-64 || product_ > 0x1p64) {
+      int e = 0;
+      product_ = std::frexp(product_, &e);
+      exponent_ += e;
+    }
+  }
+  void Add(double log_value) { shift_ += log_value; }
+  double log() const {
+    if (!std::isfinite(shift_)) return shift_;
+    return shift_ + (std::log(product_) + static_cast<double>(exponent_) * 0.6931471805599453);
+  }
+
+ private:
+  double shift_ = 0.0;
+  double product_ = 1.0;
+  long exponent_ = 0;
+};
 
 // The same sum over the listed `relevant` subsets only (best first; see CachedStep in
 // step_cache.h), every unlisted subset having log pi < floor. Each unlisted term is
@@ -84,11 +129,19 @@ double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_
 // enumerates in full.
 inline constexpr double kDominance = 40.0;
 
+// How far below a step's best log pi the engine's cache still lists subsets
+// (CachedStep in step_cache.h).
+inline constexpr double kRelevantWindow = 100.0;
+
 template <typename LogPi>
-double SparseLogMarginal(std::span<const double> q, uint64_t active,
-                         std::span<const uint16_t> relevant, double floor, LogPi&& log_pi) {
-  double shift = std::numeric_limits<double>::quiet_NaN(), sum = 0.0;
-  for (const uint16_t s : relevant) {
+LogScaled SparseLogMarginalScaled(std::span<const double> q, uint64_t active,
+                                  std::span<const uint16_t> relevant, double floor,
+                                  LogPi&& log_pi) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double shift = kNaN, sum = 0.0;
+  bool best_listed_first = false;  // the shift is the first listed (the step's best) term
+  for (size_t r = 0; r < relevant.size(); ++r) {
+    const uint16_t s = relevant[r];
     if (s & ~active) continue;
     double w = 1.0;
     for (uint64_t bits = active; bits; bits &= bits - 1) {
@@ -97,21 +150,36 @@ double SparseLogMarginal(std::span<const double> q, uint64_t active,
     }
     if (w == 0.0) continue;
     const double v = log_pi(uint64_t{s});
-    if (std::isnan(shift)) shift = v;  // the largest allowed term: the list is sorted
+    if (std::isnan(shift)) {  // the largest allowed term: the list is sorted
+      shift = v;
+      best_listed_first = r == 0;
+    }
     const double shifted = v - shift;
     if (shifted > kNegligibleLog) sum += w * std::exp(shifted);
   }
-  if (std::isnan(shift) || !(sum > kUnderflow)) return std::numeric_limits<double>::quiet_NaN();
-  double log_w_max = 0.0;
+  if (std::isnan(shift) || !(sum > kUnderflow)) return {kNaN, 1.0};
+  // Dominance, log(sum) + shift >= floor + log W + |A| log 2 + kDominance, in the
+  // linear domain: sum >= W 2^|A| e^(floor - shift + kDominance). When the shift is the
+  // listed best, floor - shift is -kRelevantWindow up to rounding, and a constant
+  // rounded up by 1e-6 in the exponent (so only ever stricter) saves the exp.
+  double w_max = 1.0;
   int n_active = 0;
   for (uint64_t bits = active; bits; bits &= bits - 1, ++n_active) {
     const int i = __builtin_ctzll(bits);
-    log_w_max += std::log(std::max(q[i], 1.0 - q[i]));
+    w_max *= std::max(q[i], 1.0 - q[i]);
   }
-  const double log_sum = shift + std::log(sum);
-  const double omitted_bound = floor + log_w_max + n_active * 0.6931471805599453;
-  if (log_sum < omitted_bound + kDominance) return std::numeric_limits<double>::quiet_NaN();
-  return log_sum;
+  static const double kBestListedBound = std::exp(kDominance - kRelevantWindow + 1e-6);
+  const double bound = best_listed_first ? kBestListedBound
+                                         : std::exp(floor - shift + kDominance);
+  if (!(sum >= std::ldexp(w_max * bound, n_active))) return {kNaN, 1.0};
+  return {shift, sum};
+}
+
+template <typename LogPi>
+double SparseLogMarginal(std::span<const double> q, uint64_t active,
+                         std::span<const uint16_t> relevant, double floor, LogPi&& log_pi) {
+  const LogScaled v = SparseLogMarginalScaled(q, active, relevant, floor, log_pi);
+  return std::isnan(v.shift) ? v.shift : v.log();
 }
 
 template <typename LogPi>

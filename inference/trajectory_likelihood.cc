@@ -129,7 +129,12 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
     detection->Probabilities(
         std::span<const SensedObstacle>(&cache_.candidates[cand], q.size()), q);
     const double* q_next = q.data();
-    double sum = cache_.constant[i], variance = 0.0;
+    internal::LogProduct sum;
+    sum.Add(cache_.constant[i]);
+    double variance = 0.0;
+    // Counted in locals and stored once: neighbouring trajectories' slots share cache
+    // lines across threads, and a per-step store to them cost a third of the loop.
+    size_t n_exact = 0, n_mc = 0, n_bad = 0;
     for (size_t k = first; k < last; ++k) {
       const internal::CachedStep& step = cache_.steps[k];
       const size_t nc = step.num_candidates;
@@ -145,8 +150,8 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
       uint64_t active = 0;
       for (size_t b = 0; b < nc; ++b) active |= uint64_t{qs[b] > 0.0} << b;
       if (active == 0) {
-        sum += step.log_policy_empty;  // nothing detectable at these parameters
-        exact[i] += 1;
+        sum.Add(step.log_policy_empty);  // nothing detectable at these parameters
+        ++n_exact;
         continue;
       }
 
@@ -156,9 +161,13 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
         return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);
       };
       auto table_entry = [step_table](uint64_t mask) { return step_table[mask]; };
-      double term;
       if (!use_mc) {
-        term = internal::ExactStepTerm({i, &step, ids, step_table, relevant}, qs, active, live);
+        const internal::LogScaled term = internal::ExactStepTermScaled(
+            {i, &step, ids, step_table, relevant}, qs, active, live);
+        ++n_exact;
+        if (!std::isfinite(term.shift) || !(term.scale > 0.0 && std::isfinite(term.scale)))
+          ++n_bad;
+        sum.Add(term);
       } else {
         const auto e = step_table
             ? internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
@@ -166,15 +175,17 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
                                               table_entry)
             : internal::MonteCarloLogMarginal(qs, ids, active, options_.monte_carlo_draws,
                                               stream, static_cast<uint32_t>(i), step.step, live);
-        term = e.log_value;
+        ++n_mc;
+        if (!std::isfinite(e.log_value)) ++n_bad;
+        sum.Add(e.log_value);
         variance += e.variance;
       }
-      (use_mc ? mc[i] : exact[i]) += 1;
-      if (!std::isfinite(term)) ++bad[i];
-      sum += term;
     }
-    result.per_trajectory[i] = sum;
+    result.per_trajectory[i] = sum.log();
     result.per_trajectory_variance[i] = variance;
+    exact[i] = n_exact;
+    mc[i] = n_mc;
+    bad[i] = n_bad;
   });
 
   double total = 0.0, total_variance = 0.0;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -15,6 +16,9 @@ namespace glimpse {
 namespace {
 
 using internal::ExactLogMarginal;
+using internal::LogProduct;
+using internal::LogScaled;
+using internal::SparseLogMarginal;
 using internal::MonteCarloLogMarginal;
 
 constexpr double kExactRelativeTolerance = 1e-12;
@@ -213,6 +217,106 @@ TEST(MonteCarloLogMarginalTest, ObstacleIdsAbove4096HaveTheirOwnDraws) {
     EXPECT_NEAR(e.log_value, std::log(0.25), kMonteCarloStandardErrors * std::sqrt(e.variance))
         << "ids " << ids[0] << ", " << ids[1];
   }
+}
+
+// The relevant list as the engine's cache builds it: subsets within kRelevantWindow of
+// the table's best, best first; the floor is best - kRelevantWindow.
+std::vector<uint16_t> RelevantList(const std::vector<double>& log_pi, double* floor) {
+  const double best = *std::max_element(log_pi.begin(), log_pi.end());
+  *floor = best - internal::kRelevantWindow;
+  std::vector<uint16_t> relevant;
+  for (size_t z = 0; z < log_pi.size(); ++z)
+    if (log_pi[z] >= *floor) relevant.push_back(static_cast<uint16_t>(z));
+  std::stable_sort(relevant.begin(), relevant.end(),
+                   [&](uint16_t a, uint16_t b) { return log_pi[a] > log_pi[b]; });
+  return relevant;
+}
+
+// The dominance test written out in logs, as the definition states it: the listed sum
+// must exceed the bound on everything left out, floor + log W + |A| log 2, by
+// kDominance nats.
+bool ListedSumDominates(const Case& c, uint64_t active, const std::vector<uint16_t>& relevant,
+                        double floor) {
+  std::vector<double> terms;
+  for (uint16_t z : relevant) {
+    if (z & ~active) continue;
+    double lw = c.log_pi[z];
+    for (size_t i = 0; i < c.q.size(); ++i)
+      if ((active >> i) & 1u) lw += std::log(((z >> i) & 1u) ? c.q[i] : 1.0 - c.q[i]);
+    if (std::isfinite(lw)) terms.push_back(lw);
+  }
+  if (terms.empty()) return false;
+  const double best = *std::max_element(terms.begin(), terms.end());
+  double sum = 0.0;
+  for (double t : terms) sum += std::exp(t - best);
+  double bound = floor;
+  int n = 0;
+  for (size_t i = 0; i < c.q.size(); ++i)
+    if ((active >> i) & 1u) bound += std::log(std::max(c.q[i], 1.0 - c.q[i])), ++n;
+  bound += n * std::log(2.0);
+  return best + std::log(sum) >= bound + internal::kDominance;
+}
+
+TEST(SparseLogMarginalTest, AnswersExactlyWhenTheListedSubsetsDominateAndOnlyThen) {
+  // Sharp tables (log pi spread over 600 nats) leave few subsets listed; some q are 0,
+  // so the best subset is sometimes not allowed and the general bound is used.
+  std::mt19937_64 rng(11);
+  int answered = 0, refused = 0, first_not_best = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Case c = RandomCase(rng, 1 + trial % 8, trial % 3 == 0 ? 60.0 : 600.0);
+    double floor = 0.0;
+    const std::vector<uint16_t> relevant = RelevantList(c.log_pi, &floor);
+    const uint64_t active = ActiveMask(c.q);
+    const double sparse = SparseLogMarginal(c.q, active, relevant, floor,
+                                            [&](uint64_t m) { return c.log_pi[m]; });
+    const bool dominates = ListedSumDominates(c, active, relevant, floor);
+    if (std::isnan(sparse)) {
+      ++refused;
+      EXPECT_FALSE(dominates) << "trial " << trial << ": refused a dominating list";
+      continue;
+    }
+    ++answered;
+    if (relevant[0] & ~active) ++first_not_best;
+    EXPECT_TRUE(dominates) << "trial " << trial;
+    const double brute = BruteForceLogMarginal(c.q, c.log_pi);
+    EXPECT_NEAR(sparse, brute, kExactAbsoluteTolerance + kExactRelativeTolerance * std::abs(brute))
+        << "trial " << trial;
+  }
+  // Both outcomes and both bounds were exercised.
+  EXPECT_GT(answered, 500);
+  EXPECT_GT(refused, 50);
+  EXPECT_GT(first_not_best, 20);
+}
+
+TEST(LogProductTest, EqualsTheSumOfTheLogsThroughRenormalisation) {
+  // Scales from 1e-270 to 3e4: a product of a few thousand would under- or overflow
+  // many times over without the renormalisation.
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  LogProduct product;
+  long double reference = 0.0L;
+  for (int k = 0; k < 5000; ++k) {
+    const double scale = k % 7 == 0 ? std::exp(-620.0 * unit(rng)) : 3e4 * unit(rng) + 1e-3;
+    const LogScaled v{-50.0 * unit(rng), scale};
+    product.Add(v);
+    reference += static_cast<long double>(v.shift) + std::log(static_cast<long double>(scale));
+    if (k % 3 == 0) {
+      const double plain = -2.0 * unit(rng);
+      product.Add(plain);
+      reference += plain;
+    }
+  }
+  EXPECT_NEAR(product.log(), static_cast<double>(reference), 1e-9 * std::abs(static_cast<double>(reference)));
+}
+
+TEST(LogProductTest, AnImpossibleStepMakesTheProductImpossible) {
+  LogProduct product;
+  product.Add(LogScaled{-3.0, 2.0});
+  product.Add(LogScaled{-std::numeric_limits<double>::infinity(), 1.0});
+  product.Add(LogScaled{1.0, 1e-200});
+  EXPECT_EQ(product.log(), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ((LogScaled{-std::numeric_limits<double>::infinity(), 1.0}.log()),
+            -std::numeric_limits<double>::infinity());
 }
 
 }  // namespace
