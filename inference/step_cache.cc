@@ -1,5 +1,6 @@
 #include "inference/step_cache.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <stdexcept>
@@ -62,7 +63,8 @@ double LogPolicyOf(const AgentModel& model, const Scorer& score, const AgentStat
 
 size_t StepCache::memory_bytes() const {
   return steps.size() * sizeof(CachedStep) + candidates.size() * sizeof(SensedObstacle) +
-         candidate_ids.size() * sizeof(uint32_t) + log_policy.size() * sizeof(double);
+         candidate_ids.size() * sizeof(uint32_t) + log_policy.size() * sizeof(double) +
+         relevant.size() * sizeof(uint16_t);
 }
 
 StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
@@ -75,12 +77,13 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
   if (K < 0 || K > 15) throw std::invalid_argument("max_exact_candidates must be in [0, 15]");
 
   const Scorer score(scoring, model.dynamics->action_dim());
+  const double reach = model.observation->Reach(upper);
   std::vector<LocalCache> local(data.trajectories.size());
   ParallelFor(data.trajectories.size(), options.threads, [&](size_t i) {
     const Trajectory& traj = data.trajectories[i];
     LocalCache& out = local[i];
     std::vector<DetectedObstacle> all, detected;
-    std::vector<uint32_t> ids;
+    std::vector<uint16_t> relevant;
     for (size_t t = 0; t + 1 < traj.states.size(); ++t) {
       const AgentState& x = traj.states[t];
       const Action u = model.dynamics->RecoverAction(x, traj.states[t + 1], data.info.h);
@@ -95,6 +98,10 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
       for (size_t k = 0; k < traj.world.obstacles.size(); ++k) {
         const Obstacle& o = traj.world.obstacles[k];
         const Vec2 c = o.CentreAt(context.time);
+        // Beyond the reach with a margin for the single-precision sensed geometry
+        // (relative error ~1e-7) that MayDetect decides on.
+        const double far = (reach + o.radius()) * (1.0 + 1e-6) + 1e-6;
+        if ((c - x.position).squaredNorm() > far * far) continue;
         const Vec2 local_c = frame(c);
         const SensedObstacle sensed = MakeSensedObstacle(local_c.x(), local_c.y(), o.radius());
         if (!model.observation->MayDetect(sensed, lower, upper)) continue;
@@ -123,7 +130,7 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
         const double* table = &out.tables[begin];
         const double best = *std::max_element(table, table + subsets);
         step.relevant_floor = best - kRelevantWindow;
-        std::vector<uint16_t> relevant;
+        relevant.clear();
         for (uint64_t mask = 0; mask < subsets; ++mask)
           if (table[mask] >= step.relevant_floor) relevant.push_back(static_cast<uint16_t>(mask));
         std::stable_sort(relevant.begin(), relevant.end(),
@@ -137,26 +144,48 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
     }
   });
 
+  // Offsets first, then every array sized once and filled in parallel: growing them
+  // trajectory by trajectory copied the ~170 MB cache of a 500-trajectory dataset
+  // several times over and faulted in every copy, a third of the set-up.
   StepCache cache;
-  cache.trajectory_begin.push_back(0);
-  for (size_t i = 0; i < local.size(); ++i) {
-    LocalCache& l = local[i];
-    cache.trajectory_candidates.push_back(cache.candidates.size());
-    cache.trajectory_tables.push_back(cache.log_policy.size());
-    cache.trajectory_relevant.push_back(cache.relevant.size());
-    cache.relevant.insert(cache.relevant.end(), l.relevant.begin(), l.relevant.end());
-    cache.steps.insert(cache.steps.end(), l.steps.begin(), l.steps.end());
-    cache.candidates.insert(cache.candidates.end(), l.candidates.begin(), l.candidates.end());
-    cache.candidate_ids.insert(cache.candidate_ids.end(), l.ids.begin(), l.ids.end());
-    cache.log_policy.insert(cache.log_policy.end(), l.tables.begin(), l.tables.end());
-    cache.trajectory_begin.push_back(cache.steps.size());
+  const size_t n = local.size();
+  cache.trajectory_begin.assign(n + 1, 0);
+  cache.trajectory_candidates.assign(n, 0);
+  cache.trajectory_tables.assign(n, 0);
+  cache.trajectory_relevant.assign(n, 0);
+  size_t steps = 0, candidates = 0, tables = 0, relevant = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const LocalCache& l = local[i];
+    cache.trajectory_begin[i] = steps;
+    cache.trajectory_candidates[i] = candidates;
+    cache.trajectory_tables[i] = tables;
+    cache.trajectory_relevant[i] = relevant;
+    steps += l.steps.size();
+    candidates += l.candidates.size();
+    tables += l.tables.size();
+    relevant += l.relevant.size();
     cache.constant.push_back(l.constant);
     cache.num_steps.push_back(data.trajectories[i].states.size() - 1);
     cache.max_candidates = std::max(cache.max_candidates, l.max_candidates);
     cache.live_steps += l.live;
-    LocalCache().steps.swap(l.steps);  // release as we go
-    std::vector<double>().swap(l.tables);
   }
+  cache.trajectory_begin[n] = steps;
+  cache.steps.resize(steps);
+  cache.candidates.resize(candidates);
+  cache.candidate_ids.resize(candidates);
+  cache.log_policy.resize(tables);
+  cache.relevant.resize(relevant);
+  ParallelFor(n, options.threads, [&](size_t i) {
+    LocalCache& l = local[i];
+    std::copy(l.steps.begin(), l.steps.end(), cache.steps.begin() + cache.trajectory_begin[i]);
+    std::copy(l.candidates.begin(), l.candidates.end(),
+              cache.candidates.begin() + cache.trajectory_candidates[i]);
+    std::copy(l.ids.begin(), l.ids.end(), cache.candidate_ids.begin() + cache.trajectory_candidates[i]);
+    std::copy(l.tables.begin(), l.tables.end(), cache.log_policy.begin() + cache.trajectory_tables[i]);
+    std::copy(l.relevant.begin(), l.relevant.end(),
+              cache.relevant.begin() + cache.trajectory_relevant[i]);
+    l = LocalCache();  // release as we go
+  });
   return cache;
 }
 

@@ -81,6 +81,8 @@ class ConeObservationSpace final : public ObservationSpace {
   bool SmoothWeight(const SensedObstacle& obstacle, std::span<const double> params,
                     double temperature, double* weight,
                     std::span<double> gradient) const override;
+  // Every branch of the exact test needs d - R <= r_obs: the widest range is the reach.
+  double Reach(std::span<const double> upper) const override { return upper[0]; }
   std::string name() const override { return "cone"; }
 };
 

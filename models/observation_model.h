@@ -48,6 +48,11 @@ class ObservationModel {
   bool MayDetect(const SensedObstacle& o, std::span<const double> lower,
                  std::span<const double> upper) const;
 
+  // The space's Reach over the box up to `upper` (ObservationSpace::Reach).
+  double Reach(std::span<const double> upper) const {
+    return space_->Reach(upper.first(parameters_.size() - 1));
+  }
+
   // True if the detection probability of `o` is the same, p_obs, for every parameter
   // vector in [lower, upper]: p_obs fixed and the obstacle surely inside.
   bool ConstantProbability(const SensedObstacle& o, std::span<const double> lower,

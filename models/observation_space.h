@@ -18,6 +18,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -87,6 +88,13 @@ class ObservationSpace {
     return false;
   }
 
+  // Optional: a distance R such that an obstacle whose disc is entirely farther than R
+  // from the sensor (distance - radius > R) has weight 0 for every parameter vector in
+  // the box up to `upper`. Lets the engine skip far obstacles before expressing them in
+  // the sensor frame, which is most of them. The default (+inf) is always safe.
+  virtual double Reach(std::span<const double> /*upper*/) const {
+    return std::numeric_limits<double>::infinity();
+  }
   // Optional: a smooth stand-in for the membership at temperature `temperature` (in
   // units of each parameter's scale; -> the hard membership as it goes to 0), with its
   // gradient with respect to the parameters. The Ceres refinement needs it; the

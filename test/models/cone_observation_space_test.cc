@@ -300,5 +300,15 @@ TEST(ConeObservationSpaceTest, MayIntersectIsFalseForObstaclesOutsideTheWidestCo
   EXPECT_TRUE(space.MayIntersect(MakeSensedObstacle(55.0, 0.0, 10.0), lower, upper));
 }
 
+TEST(ConeObservationSpaceTest, NoObstacleBeyondTheReachIsEverInside) {
+  const ConeObservationSpace cone;  // Reach: the widest range
+  // Discs just beyond the widest range along the axis and at the half-angle: outside;
+  // just inside it: inside.
+  const double upper[2] = {50.0, 0.6};
+  EXPECT_EQ(cone.Reach(upper), 50.0);
+  EXPECT_EQ(cone.Bind(upper)->Weight(MakeSensedObstacle(60.01, 0.0, 10.0)), 0.0);
+  EXPECT_EQ(cone.Bind(upper)->Weight(MakeSensedObstacle(59.99, 0.0, 10.0)), 1.0);
+}
+
 }  // namespace
 }  // namespace glimpse
