@@ -4,11 +4,12 @@
 // of range r_obs and half-angle theta_obs, an obstacle at distance d is noticed with
 // probability p_obs * exp(-d / decay); outside, never. We
 //   1. define it (an ObservationSpace: parameters, a conservative candidate test, and
-//      a membership weight),
+//      a membership weight), and check it keeps the promises the engine relies on
+//      (CheckObservationSpace),
 //   2. simulate a dataset with it through the public simulator,
 //   3. estimate r_obs, theta_obs and decay with CEM through the public fitting API,
 // and print truth against estimate. It exits with 1 if r_obs or theta_obs is off by
-// more than 1%, so the test suite runs it as a check that the recipe works.
+// more than 1% or the check finds a problem, so the test suite runs it as a check that the recipe works.
 //
 //   build/examples/custom_observation_model [trajectories]
 #include <cmath>
@@ -20,6 +21,7 @@
 #include "inference/simulator.h"
 #include "models/attractor_repulsor_policy.h"
 #include "models/cone_observation_space.h"
+#include "models/observation_space_check.h"
 #include "models/unicycle.h"
 
 namespace {
@@ -40,6 +42,10 @@ class FadingCone final : public glimpse::ObservationSpace {
                     std::span<const double> upper) const override {
     return glimpse::ConeContainsDisc(o, upper[0], std::cos(upper[1]), std::sin(upper[1]));
   }
+
+  // Optional: no disc farther than the widest range is ever inside, which lets the
+  // engine skip far obstacles when it caches a dataset.
+  double Reach(std::span<const double> upper) const override { return upper[0]; }
 
   std::unique_ptr<glimpse::Membership> Bind(std::span<const double> p) const override {
     if (!(p[0] > 0 && p[1] > 0 && p[1] <= glimpse::kPi && p[2] > 0))
@@ -68,6 +74,12 @@ class FadingCone final : public glimpse::ObservationSpace {
 
 int main(int argc, char** argv) {
   const int trajectories = argc > 1 ? std::atoi(argv[1]) : 100;
+
+  // Step 1, continued: a sampling check of the promises (a conservative MayIntersect,
+  // weights in [0, 1], ...). A broken one would silently bias the likelihood.
+  const auto problems = glimpse::CheckObservationSpace(FadingCone());
+  for (const std::string& p : problems) std::fprintf(stderr, "fading-cone: %s\n", p.c_str());
+  if (!problems.empty()) return 1;
 
   // The agent: the paper's unicycle and policy, with our observation model.
   glimpse::AgentModel model;

@@ -4,6 +4,7 @@ add_library(glimpse_models
   atomic_output.cc
   attractor_repulsor_policy.cc
   cone_observation_space.cc
+  observation_space_check.cc
   csv_reader.cc
   dataset_io.cc
   obstacle.cc

@@ -14,7 +14,7 @@
 //      dataset, the only obstacles whose detection can depend on the parameters;
 //   3. implement Bind: fix the parameters and return a Membership whose Weight() is the
 //      hot call (precompute anything that depends on the parameters alone there).
-//   Then check it with glimpse::testing::CheckObservationSpace (conformance.h).
+//   Then check it with glimpse::CheckObservationSpace (observation_space_check.h).
 #pragma once
 
 #include <cmath>

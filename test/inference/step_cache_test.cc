@@ -52,7 +52,8 @@ TEST(StepCacheTest, SkippingObstaclesBeyondTheReachChangesNothing) {
   for (const double r_max : {25.0, 80.0, 300.0}) {
     const std::vector<double> lower = {10.0, 0.1, 0.7}, upper = {r_max, 1.2, 0.7};
     const ActionNoise noise = DefaultScoringNoise();
-    const internal::StepCache a = internal::BuildStepCache(data, model, noise, lower, upper, {});
+    const internal::StepCache a =
+        internal::BuildStepCache(data, model, noise, lower, upper, {});
     const internal::StepCache b =
         internal::BuildStepCache(data, unbounded, noise, lower, upper, {});
     ASSERT_GT(a.candidates.size(), 0u) << "r_max " << r_max;
