@@ -1,6 +1,8 @@
 // Evaluation of an estimate the way the paper does it: regenerate every trajectory of
 // a dataset on its own obstacle layout with the estimated parameters (fresh detection
 // draws, from `seed`), and compare each to the original by normalised Frechet distance.
+// The draws are keyed apart from the simulator's, so they are fresh whatever the seed,
+// including the dataset's own.
 //
 //   EvaluationResult r = EvaluateEstimate(data, PaperAgentModel(), params, {});
 //   std::cout << r.mean << " +/- " << r.std;
