@@ -28,7 +28,7 @@ LogScaled ExactStepTermScaled(const StepView& view, std::span<const double> q, u
   if (const double* table = view.table) {
     auto log_pi = [table](uint64_t mask) { return table[mask]; };
     // The listed subsets are worth it only when fewer than the 2^|A| to enumerate.
-    if (view.relevant.size() < (size_t{1} << std::popcount(active))) {
+    if (view.relevant.size() < (size_t{1} << CountBits(active))) {
       const LogScaled sparse = SparseLogMarginalScaled(q, active, view.relevant,
                                                        view.step->relevant_floor, log_pi);
       if (!std::isnan(sparse.shift)) return sparse;

@@ -29,6 +29,15 @@ struct StepEstimate {
   double variance = 0.0;  // 0 when exact
 };
 
+// The number of set bits. std::popcount compiles to a library call without -mpopcnt
+// (Debian's baseline), and the engine asks once per step.
+inline int CountBits(uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+  return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
 // Terms more than e^-700 below the largest are dropped before exp: they cannot change
 // the sum in double precision, and exp's underflow path is slow.
 inline constexpr double kNegligibleLog = -700.0;
@@ -171,7 +180,10 @@ LogScaled SparseLogMarginalScaled(std::span<const double> q, uint64_t active,
   static const double kBestListedBound = std::exp(kDominance - kRelevantWindow + 1e-6);
   const double bound = best_listed_first ? kBestListedBound
                                          : std::exp(floor - shift + kDominance);
-  if (!(sum >= std::ldexp(w_max * bound, n_active))) return {kNaN, 1.0};
+  // 2^|A| by a shift: std::ldexp is a library call, about 8% of an evaluation of a
+  // wide cone.
+  if (!(sum >= w_max * bound * static_cast<double>(uint64_t{1} << n_active)))
+    return {kNaN, 1.0};
   return {shift, sum};
 }
 

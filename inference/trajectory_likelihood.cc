@@ -156,7 +156,7 @@ LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) 
       }
 
       const bool use_mc = options_.force_monte_carlo ||
-                          (!step_table && std::popcount(active) > options_.max_exact_candidates);
+                          (!step_table && internal::CountBits(active) > options_.max_exact_candidates);
       auto live = [&](uint64_t mask) {
         return internal::LiveLogPolicy(*data_, model_, scoring_, i, step.step, ids, mask);
       };

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -317,6 +318,16 @@ TEST(LogProductTest, AnImpossibleStepMakesTheProductImpossible) {
   EXPECT_EQ(product.log(), -std::numeric_limits<double>::infinity());
   EXPECT_EQ((LogScaled{-std::numeric_limits<double>::infinity(), 1.0}.log()),
             -std::numeric_limits<double>::infinity());
+}
+
+TEST(CountBitsTest, AgreesWithStdPopcount) {
+  std::mt19937_64 rng(13);
+  for (uint64_t x : {uint64_t{0}, ~uint64_t{0}, uint64_t{1} << 63, uint64_t{0x8001}})
+    EXPECT_EQ(internal::CountBits(x), std::popcount(x)) << x;
+  for (int trial = 0; trial < 10000; ++trial) {
+    const uint64_t x = rng() & rng();  // sparser words as well
+    ASSERT_EQ(internal::CountBits(x), std::popcount(x)) << x;
+  }
 }
 
 }  // namespace
