@@ -141,11 +141,14 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
     }
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
+  using Clock = std::chrono::steady_clock;
+  const auto seconds_since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  const auto t0 = Clock::now();
   const TrajectoryLikelihood engine(data, model, problem.lower, problem.upper,
                                     options.likelihood);
-  fit.setup_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  fit.setup_seconds = seconds_since(t0);
   auto focusing = std::make_shared<FocusingObjective>(engine);
   problem.objective = [focusing](const std::vector<double>& p) { return (*focusing)(p); };
   problem.focus = [focusing](const std::vector<double>& lo, const std::vector<double>& hi) {
@@ -158,6 +161,7 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
   // The profile intervals are also the bootstrap's step scale, so they are computed
   // for either; Monte Carlo has no exact profile.
   const bool intervals_wanted = options.uncertainty || options.bootstrap;
+  const auto t_uncertainty = Clock::now();
   std::unique_ptr<TrajectoryLikelihood> local;
   Uncertainty u;
   if (intervals_wanted && !options.likelihood.force_monte_carlo) {
@@ -208,6 +212,8 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
       fit.estimate.interval_method = u.method;
     }
   }
+  fit.uncertainty_seconds = seconds_since(t_uncertainty);
+  const auto t_bootstrap = Clock::now();
   if (options.bootstrap) {
     // First steps: half the profile interval (about two standard errors), or a small
     // fraction of the bounds where there is none.
@@ -225,6 +231,8 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
                                        problem.estimated, problem.lower, problem.upper, steps,
                                        options.bootstrap_options);
   }
+  fit.bootstrap_seconds = seconds_since(t_bootstrap);
+  fit.total_seconds = seconds_since(t0);
   return fit;
 }
 

@@ -47,7 +47,13 @@ struct FitResult {
   EstimateResult estimate;
   LikelihoodResult at_estimate;        // the engine's full report at the estimate
   std::map<std::string, double> truth;  // as recorded in the dataset
-  double setup_seconds = 0.0;           // building the engine's cache
+  // Wall time of each stage and of the whole fit (estimate.summary.wall_seconds is the
+  // estimator's alone): an interval search that has to restart far from the
+  // estimator's point can cost more than the estimator did.
+  double setup_seconds = 0.0;        // building the engine's cache
+  double uncertainty_seconds = 0.0;  // intervals, correlation and any restart
+  double bootstrap_seconds = 0.0;
+  double total_seconds = 0.0;        // setup, estimator, uncertainty and bootstrap
   // > 0 when the full profiles met a point that much more likely (nats) than the
   // estimator's and `estimate` was moved there (estimators/uncertainty.h).
   double profile_improvement = 0.0;

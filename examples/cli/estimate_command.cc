@@ -101,6 +101,11 @@ void AddEstimateCommand(CLI::App& app) {
                   "estimator's; that point is the estimate above\n",
                   fit.profile_improvement);
     if (boot) std::printf("%s\n", fit.bootstrap.BriefReport().c_str());
+    std::printf("wall time %.2f s: engine setup %.2f s, estimator %.2f s, intervals %.2f s",
+                fit.total_seconds, fit.setup_seconds, fit.estimate.summary.wall_seconds,
+                fit.uncertainty_seconds);
+    if (boot) std::printf(", bootstrap %.2f s", fit.bootstrap_seconds);
+    std::printf("\n");
   });
 }
 

@@ -139,6 +139,13 @@ TEST_F(CliTest, EstimatePrintsJsonAndEvaluateReadsIt) {
   EXPECT_TRUE(j["log_likelihood"].is_number());
   EXPECT_LE(j["evaluations"].get<int>(), 300);
   EXPECT_GT(j["wall_seconds"].get<double>(), 0.0);
+  // The whole fit's wall time covers its stages, each measured.
+  const double setup = j["setup_seconds"], estimator = j["estimator_seconds"],
+               uncertainty = j["uncertainty_seconds"];
+  EXPECT_GT(setup, 0.0);
+  EXPECT_GT(estimator, 0.0);
+  EXPECT_GT(uncertainty, 0.0);
+  EXPECT_GE(j["wall_seconds"].get<double>(), setup + estimator + uncertainty);
   EXPECT_EQ(nlohmann::json::parse(Slurp(fit)), j);
 
   const CommandResult again = Glimpse("estimate --data " + Data().string() + " --out " + fit.string());
