@@ -21,6 +21,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -36,14 +37,9 @@ constexpr int kReplicates = 40;
 
 std::shared_ptr<const Dataset> Data() {
   static const auto data = [] {
-    Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
-    scenario.trajectories = 40;
-    scenario.max_steps = 600;
-    SimulationOptions options;
-    options.seed = 3;
-    options.threads = 1;
-    return std::make_shared<const Dataset>(
-        SimulateScenario(scenario, PaperAgentModel(), options));
+    return testing::SmallPaperDataset({.r_obs = kTruth[0], .theta_obs = kTruth[1],
+                                       .p_obs = kTruth[2], .trajectories = 40,
+                                       .max_steps = 600, .seed = 3});
   }();
   return data;
 }

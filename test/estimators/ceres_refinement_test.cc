@@ -19,6 +19,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -39,13 +40,9 @@ const std::vector<double> kLower = {20.0, 0.25, 0.3};
 const std::vector<double> kUpper = {70.0, 1.0, 1.0};
 
 std::shared_ptr<const Dataset> Data(int trajectories, int max_steps, uint64_t seed) {
-  Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
-  scenario.trajectories = trajectories;
-  scenario.max_steps = max_steps;
-  SimulationOptions options;
-  options.seed = seed;
-  options.threads = 1;
-  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+  return testing::SmallPaperDataset({.r_obs = kTruth[0], .theta_obs = kTruth[1],
+                                     .p_obs = kTruth[2], .trajectories = trajectories,
+                                     .max_steps = max_steps, .seed = seed});
 }
 
 std::shared_ptr<const Dataset> SmallData() {

@@ -16,6 +16,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -226,13 +227,9 @@ TEST(EstimatorFactoryTest, KnowsCemAndListsItForUnknownNames) {
 // Recovering the cone of a simulated dataset (estimators/observation_fit.h).
 
 std::shared_ptr<const Dataset> SimulatedData(int trajectories, int max_steps) {
-  Scenario scenario = PaperScenario(50.0, 0.45, 0.75);
-  scenario.trajectories = trajectories;
-  scenario.max_steps = max_steps;
-  SimulationOptions options;
-  options.seed = 2025;
-  options.threads = 2;
-  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+  return testing::SmallPaperDataset({.r_obs = 50.0, .theta_obs = 0.45, .p_obs = 0.75,
+                                     .trajectories = trajectories, .max_steps = max_steps,
+                                     .seed = 2025, .threads = 2});
 }
 
 TEST(FitObservationModelTest, RecoversTheConeOfASimulatedDataset) {

@@ -16,6 +16,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -35,13 +36,9 @@ constexpr double kSameEndFraction = 0.03;
 
 const TrajectoryLikelihood& Engine() {
   static const TrajectoryLikelihood engine = [] {
-    Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
-    scenario.trajectories = 6;
-    scenario.max_steps = 1200;
-    SimulationOptions sim;
-    sim.seed = 1;
-    sim.threads = 1;
-    auto data = std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), sim));
+    const auto data = testing::SmallPaperDataset({.r_obs = kTruth[0], .theta_obs = kTruth[1],
+                                                  .p_obs = kTruth[2], .trajectories = 6,
+                                                  .max_steps = 1200, .seed = 1});
     LikelihoodOptions options;
     options.threads = 1;
     return TrajectoryLikelihood(data, PaperAgentModel(), kLower, kUpper, options);

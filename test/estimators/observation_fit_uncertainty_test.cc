@@ -17,6 +17,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -32,13 +33,9 @@ const std::vector<double> kTruth = {40.0, 0.45, 0.7};
 
 std::shared_ptr<const Dataset> SmallData() {
   static const auto data = [] {
-    Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
-    scenario.trajectories = 6;
-    scenario.max_steps = 1200;
-    SimulationOptions options;
-    options.seed = 1;
-    options.threads = 1;
-    return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+    return testing::SmallPaperDataset({.r_obs = kTruth[0], .theta_obs = kTruth[1],
+                                       .p_obs = kTruth[2], .trajectories = 6,
+                                       .max_steps = 1200, .seed = 1});
   }();
   return data;
 }

@@ -17,6 +17,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -36,13 +37,9 @@ const std::vector<double> kUpper = {70.0, 1.0, 1.0};
 const std::vector<double> kNearTruth = {42.0, 0.47, 0.6};
 
 std::shared_ptr<const Dataset> SmallData(uint64_t seed) {
-  Scenario scenario = PaperScenario(kTruth[0], kTruth[1], kTruth[2]);
-  scenario.trajectories = 8;
-  scenario.max_steps = 1500;
-  SimulationOptions options;
-  options.seed = seed;
-  options.threads = 1;
-  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+  return testing::SmallPaperDataset({.r_obs = kTruth[0], .theta_obs = kTruth[1],
+                                     .p_obs = kTruth[2], .trajectories = 8, .max_steps = 1500,
+                                     .seed = seed});
 }
 
 // One thread: the datasets are small, and a second thread only waits on a busy machine.

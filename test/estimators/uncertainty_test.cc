@@ -13,6 +13,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -45,18 +46,14 @@ TEST(UncertaintyTest, RejectsBadOptions) {
 //     it: the full profile at the truth's value is at least that likelihood.
 TEST(UncertaintyTest, IntervalsCoverTheTruth) {
   const AgentModel model = PaperAgentModel();
-  Scenario scenario = PaperScenario(45.0, 0.5, 0.6);
-  scenario.trajectories = 4;
-  scenario.max_steps = 1500;
   const std::vector<double> truth = {45.0, 0.5, 0.6};
   const std::vector<double> lower = {20.0, 0.25, 0.05}, upper = {90.0, 1.0, 1.0};
   const double cut = ProfileCut(0.95);
   int covered[3] = {0, 0, 0};
   for (int seed = 1; seed <= kDatasets; ++seed) {
-    SimulationOptions sim;
-    sim.seed = static_cast<uint64_t>(seed);
-    sim.threads = 1;
-    auto data = std::make_shared<const Dataset>(SimulateScenario(scenario, model, sim));
+    const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
+                                                  .trajectories = 4, .max_steps = 1500,
+                                                  .seed = static_cast<uint64_t>(seed)});
     FitOptions options;
     options.estimator = "cem+profile";
     options.parameters = {"r_obs", "theta_obs", "p_obs"};

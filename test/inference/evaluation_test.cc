@@ -12,6 +12,7 @@
 
 #include "inference/simulator.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -19,13 +20,9 @@ namespace {
 constexpr uint64_t kDataSeed = 3;
 
 Dataset Data(double p_obs) {
-  Scenario scenario = PaperScenario(50.0, 0.5, p_obs);
-  scenario.trajectories = 8;
-  scenario.max_steps = 1500;
-  SimulationOptions options;
-  options.seed = kDataSeed;
-  options.threads = 1;
-  return SimulateScenario(scenario, PaperAgentModel(), options);
+  return testing::SimulateSmallPaperDataset({.r_obs = 50.0, .theta_obs = 0.5, .p_obs = p_obs,
+                                             .trajectories = 8, .max_steps = 1500,
+                                             .seed = kDataSeed});
 }
 
 EvaluationResult Evaluate(const Dataset& data, std::vector<double> params, uint64_t seed,

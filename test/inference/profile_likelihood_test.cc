@@ -16,6 +16,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -33,13 +34,8 @@ const std::vector<double> kUpper = {70.0, 1.0, 1.0};
 
 std::shared_ptr<const Dataset> SmallData() {
   static const auto data = [] {
-    Scenario scenario = PaperScenario(40.0, 0.5, 0.7);
-    scenario.trajectories = 4;
-    scenario.max_steps = 500;
-    SimulationOptions options;
-    options.seed = 31;
-    options.threads = 1;
-    return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+    return testing::SmallPaperDataset({.r_obs = 40.0, .theta_obs = 0.5, .p_obs = 0.7,
+                                       .trajectories = 4, .max_steps = 500, .seed = 31});
   }();
   return data;
 }

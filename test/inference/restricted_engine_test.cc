@@ -14,6 +14,7 @@
 #include "inference/trajectory_likelihood.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -28,14 +29,11 @@ const std::vector<double> kMiddleLower = {30.0, 0.35, 0.5}, kMiddleUpper = {55.0
 const std::vector<double> kInnerLower = {36.0, 0.42, 0.6}, kInnerUpper = {44.0, 0.55, 0.8};
 
 std::shared_ptr<const Dataset> Data(bool noisy) {
-  Scenario scenario = PaperScenario(40.0, 0.5, 0.7);
-  scenario.trajectories = 4;
-  scenario.max_steps = 500;
-  if (noisy) scenario.noise.sigma = {0.02, 0.002, 0.0};
-  SimulationOptions options;
-  options.seed = noisy ? 42 : 41;
-  options.threads = 1;
-  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+  ActionNoise noise;
+  if (noisy) noise.sigma = {0.02, 0.002, 0.0};
+  return testing::SmallPaperDataset({.r_obs = 40.0, .theta_obs = 0.5, .p_obs = 0.7,
+                                     .trajectories = 4, .max_steps = 500,
+                                     .seed = noisy ? 42u : 41u, .noise = noise});
 }
 
 TrajectoryLikelihood MakeEngine(std::shared_ptr<const Dataset> data) {

@@ -12,6 +12,7 @@
 #include "inference/simulator.h"
 #include "models/cone_observation_space.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -34,14 +35,9 @@ class ConeWithoutReach final : public ObservationSpace {
 };
 
 TEST(StepCacheTest, SkippingObstaclesBeyondTheReachChangesNothing) {
-  Scenario scenario = PaperScenario(60.0, 0.6, 0.7);
-  scenario.trajectories = 6;
-  scenario.max_steps = 800;
-  SimulationOptions sim;
-  sim.seed = 5;
-  sim.threads = 1;
   const AgentModel model = PaperAgentModel();
-  const Dataset data = SimulateScenario(scenario, model, sim);
+  const Dataset data = testing::SimulateSmallPaperDataset(
+      {.r_obs = 60.0, .theta_obs = 0.6, .p_obs = 0.7, .trajectories = 6, .max_steps = 800, .seed = 5});
   AgentModel unbounded = model;
   unbounded.observation =
       std::make_shared<ObservationModel>(std::make_shared<ConeWithoutReach>());

@@ -17,6 +17,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -34,14 +35,9 @@ constexpr double kMonteCarloStandardErrors = 4.0;
 
 std::shared_ptr<const Dataset> Simulate(const ActionNoise& noise, int trajectories,
                                         uint64_t seed) {
-  Scenario scenario = PaperScenario(40.0, 0.5, 0.7);
-  scenario.trajectories = trajectories;
-  scenario.max_steps = 400;
-  scenario.noise = noise;
-  SimulationOptions options;
-  options.seed = seed;
-  options.threads = 2;
-  return std::make_shared<const Dataset>(SimulateScenario(scenario, PaperAgentModel(), options));
+  return testing::SmallPaperDataset({.r_obs = 40.0, .theta_obs = 0.5, .p_obs = 0.7,
+                                     .trajectories = trajectories, .max_steps = 400,
+                                     .seed = seed, .threads = 2, .noise = noise});
 }
 
 // Noise-free, as in the paper (scored with DefaultScoringNoise).

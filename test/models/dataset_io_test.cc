@@ -15,6 +15,7 @@
 #include "inference/simulator.h"
 #include "models/agent_model.h"
 #include "models/scenario.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -63,14 +64,12 @@ std::string Join(const std::vector<std::string>& fields) {
 // column and tracks.csv take part in the round trip.
 const Dataset& SmallDataset() {
   static const Dataset data = [] {
-    Scenario scenario = PaperScenario(55.0, 0.392, 0.75);
-    scenario.trajectories = 3;
-    scenario.max_steps = 300;
-    scenario.noise.sigma = {0.02, 0.002, 0.0};
-    SimulationOptions options;
-    options.seed = 11;
-    options.threads = 1;
-    Dataset d = SimulateScenario(scenario, PaperAgentModel(), options);
+    ActionNoise noise;
+    noise.sigma = {0.02, 0.002, 0.0};
+    Dataset d = testing::SimulateSmallPaperDataset({.r_obs = 55.0, .theta_obs = 0.392,
+                                                    .p_obs = 0.75, .trajectories = 3,
+                                                    .max_steps = 300, .seed = 11,
+                                                    .noise = noise});
     World& w = d.trajectories[1].world;
     w.obstacles.push_back(Obstacle::ConstantVelocity(Vec2(200.1, 300.3), Vec2(0.31, -0.17),
                                                      7.5, w.bounds));
