@@ -10,6 +10,7 @@
 
 #include "inference/simulator.h"
 #include "models/agent_model.h"
+#include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
 namespace {
@@ -82,12 +83,8 @@ TEST(DemonstrationsTest, ObservationsHoldOnlyWhatTheConeNoticed) {
 }
 
 TEST(DemonstrationsTest, SimulatedDatasetReproducesTheSimulatorsDetections) {
-  Scenario s = PaperScenario(60.0, 0.6, 0.5);
-  s.trajectories = 2;
-  s.max_steps = 300;
-  SimulationOptions so;
-  so.seed = 11;
-  const Dataset d = SimulateScenario(s, PaperAgentModel(), so);
+  const Dataset d = testing::SimulateSmallPaperDataset(
+      {.r_obs = 60.0, .theta_obs = 0.6, .p_obs = 0.5, .trajectories = 2, .max_steps = 300, .seed = 11});
   DemonstrationOptions o;
   o.observation.observation_steps = 1;
   o.observation.max_obstacles = 30;

@@ -13,6 +13,7 @@
 #include "inference/simulator.h"
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/unet_forward.h"
+#include "test/inference/small_paper_dataset.h"
 
 #include <random>
 
@@ -34,12 +35,9 @@ struct TinyProblem {
 const TinyProblem& Problem() {
   static const TinyProblem* problem = [] {
     auto* p = new TinyProblem;
-    Scenario s = PaperScenario(70.0, 0.5236, 1.0);
-    s.trajectories = 6;
-    s.max_steps = 400;
-    SimulationOptions so;
-    so.seed = 21;
-    const Dataset d = SimulateScenario(s, PaperAgentModel(), so);
+    const Dataset d = testing::SimulateSmallPaperDataset({.r_obs = 70.0, .theta_obs = 0.5236,
+                                                          .p_obs = 1.0, .trajectories = 6,
+                                                          .max_steps = 400, .seed = 21});
     p->demo.observation.max_obstacles = 2;
     p->demo.horizon = 8;
     p->demo.action_stride = 4;
