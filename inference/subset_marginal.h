@@ -148,9 +148,7 @@ LogScaled SparseLogMarginalScaled(std::span<const double> q, uint64_t active,
                                   LogPi&& log_pi) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   double shift = kNaN, sum = 0.0;
-  bool best_listed_first = false;  // the shift is the first listed (the step's best) term
-  for (size_t r = 0; r < relevant.size(); ++r) {
-    const uint16_t s = relevant[r];
+  for (const uint16_t s : relevant) {
     if (s & ~active) continue;
     double w = 1.0;
     for (uint64_t bits = active; bits; bits &= bits - 1) {
@@ -159,27 +157,28 @@ LogScaled SparseLogMarginalScaled(std::span<const double> q, uint64_t active,
     }
     if (w == 0.0) continue;
     const double v = log_pi(uint64_t{s});
-    if (std::isnan(shift)) {  // the largest allowed term: the list is sorted
-      shift = v;
-      best_listed_first = r == 0;
-    }
+    if (std::isnan(shift)) shift = v;  // the largest allowed term: the list is sorted
     const double shifted = v - shift;
     if (shifted > kNegligibleLog) sum += w * std::exp(shifted);
   }
   if (std::isnan(shift) || !(sum > kUnderflow)) return {kNaN, 1.0};
   // Dominance, log(sum) + shift >= floor + log W + |A| log 2 + kDominance, in the
-  // linear domain: sum >= W 2^|A| e^(floor - shift + kDominance). When the shift is the
-  // listed best, floor - shift is -kRelevantWindow up to rounding, and a constant
-  // rounded up by 1e-6 in the exponent (so only ever stricter) saves the exp.
+  // linear domain: sum >= W 2^|A| e^(floor - shift + kDominance). In the common case
+  // the shift is the step's best log pi, floor + kRelevantWindow up to rounding, and
+  // a constant bound saves the exp; it is used only where it is at least as strict
+  // as the exact one, shift - floor >= kRelevantWindow - 1e-6. (A restricted cache
+  // keeps the floor but may have dropped the best subset: there the shift is lower
+  // and the exact bound is needed.)
   double w_max = 1.0;
   int n_active = 0;
   for (uint64_t bits = active; bits; bits &= bits - 1, ++n_active) {
     const int i = __builtin_ctzll(bits);
     w_max *= std::max(q[i], 1.0 - q[i]);
   }
-  static const double kBestListedBound = std::exp(kDominance - kRelevantWindow + 1e-6);
-  const double bound = best_listed_first ? kBestListedBound
-                                         : std::exp(floor - shift + kDominance);
+  static const double kBestShiftBound = std::exp(kDominance - kRelevantWindow + 1e-6);
+  const double bound = shift - floor >= kRelevantWindow - 1e-6
+                           ? kBestShiftBound
+                           : std::exp(floor - shift + kDominance);
   // 2^|A| by a shift: std::ldexp is a library call, about 8% of an evaluation of a
   // wide cone.
   if (!(sum >= w_max * bound * static_cast<double>(uint64_t{1} << n_active)))

@@ -289,6 +289,45 @@ TEST(SparseLogMarginalTest, AnswersExactlyWhenTheListedSubsetsDominateAndOnlyThe
   EXPECT_GT(first_not_best, 20);
 }
 
+// A restricted engine (RestrictStepCache) drops candidates that cannot be detected in
+// its box, with every listed subset that uses them, and keeps the floor: the first
+// listed term may then be far below the one the floor was set from, and the bound on
+// what is left out must use it.
+TEST(SparseLogMarginalTest, AlsoWhenARestrictionDroppedTheBestSubset) {
+  std::mt19937_64 rng(14);
+  int answered = 0, refused = 0, best_dropped = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    Case c = RandomCase(rng, 2 + trial % 7, trial % 2 == 0 ? 30.0 : 300.0);
+    double floor = 0.0;
+    const std::vector<uint16_t> full = RelevantList(c.log_pi, &floor);
+    const uint16_t dropped = static_cast<uint16_t>(full[0] & -full[0]);  // one of the best's
+    if (dropped == 0) continue;  // the best subset is empty: nothing of it to drop
+    c.q[__builtin_ctz(dropped)] = 0.0;  // never detected in the smaller box
+    std::vector<uint16_t> relevant;
+    for (uint16_t z : full)
+      if (!(z & dropped)) relevant.push_back(z);
+    if (relevant.empty()) continue;
+    ++best_dropped;
+    const uint64_t active = ActiveMask(c.q);
+    const double sparse = SparseLogMarginal(c.q, active, relevant, floor,
+                                            [&](uint64_t m) { return c.log_pi[m]; });
+    const bool dominates = ListedSumDominates(c, active, relevant, floor);
+    if (std::isnan(sparse)) {
+      ++refused;
+      EXPECT_FALSE(dominates) << "trial " << trial << ": refused a dominating list";
+      continue;
+    }
+    ++answered;
+    EXPECT_TRUE(dominates) << "trial " << trial << ": answered without dominance";
+    const double brute = BruteForceLogMarginal(c.q, c.log_pi);
+    EXPECT_NEAR(sparse, brute, kExactAbsoluteTolerance + kExactRelativeTolerance * std::abs(brute))
+        << "trial " << trial;
+  }
+  EXPECT_GT(best_dropped, 1000);
+  EXPECT_GT(answered, 100);
+  EXPECT_GT(refused, 100);
+}
+
 TEST(LogProductTest, EqualsTheSumOfTheLogsThroughRenormalisation) {
   // Scales from 1e-270 to 3e4: a product of a few thousand would under- or overflow
   // many times over without the renormalisation.
