@@ -258,6 +258,26 @@ bool ListedSumDominates(const Case& c, uint64_t active, const std::vector<uint16
   return best + std::log(sum) >= bound + internal::kDominance;
 }
 
+// Runs the sparse marginal on `relevant` and holds it to the definition: when the
+// listed sum dominates it answers, exactly (brute force); otherwise it refuses.
+// Returns whether it answered.
+bool ExpectSparseExactOrRefused(const Case& c, const std::vector<uint16_t>& relevant,
+                                double floor, int trial) {
+  const uint64_t active = ActiveMask(c.q);
+  const double sparse = SparseLogMarginal(c.q, active, relevant, floor,
+                                          [&](uint64_t m) { return c.log_pi[m]; });
+  const bool dominates = ListedSumDominates(c, active, relevant, floor);
+  if (std::isnan(sparse)) {
+    EXPECT_FALSE(dominates) << "trial " << trial << ": refused a dominating list";
+    return false;
+  }
+  EXPECT_TRUE(dominates) << "trial " << trial << ": answered without dominance";
+  const double brute = BruteForceLogMarginal(c.q, c.log_pi);
+  EXPECT_NEAR(sparse, brute, kExactAbsoluteTolerance + kExactRelativeTolerance * std::abs(brute))
+      << "trial " << trial;
+  return true;
+}
+
 TEST(SparseLogMarginalTest, AnswersExactlyWhenTheListedSubsetsDominateAndOnlyThen) {
   // Sharp tables (log pi spread over 600 nats) leave few subsets listed; some q are 0,
   // so the best subset is sometimes not allowed and the general bound is used.
@@ -267,21 +287,12 @@ TEST(SparseLogMarginalTest, AnswersExactlyWhenTheListedSubsetsDominateAndOnlyThe
     const Case c = RandomCase(rng, 1 + trial % 8, trial % 3 == 0 ? 60.0 : 600.0);
     double floor = 0.0;
     const std::vector<uint16_t> relevant = RelevantList(c.log_pi, &floor);
-    const uint64_t active = ActiveMask(c.q);
-    const double sparse = SparseLogMarginal(c.q, active, relevant, floor,
-                                            [&](uint64_t m) { return c.log_pi[m]; });
-    const bool dominates = ListedSumDominates(c, active, relevant, floor);
-    if (std::isnan(sparse)) {
+    if (!ExpectSparseExactOrRefused(c, relevant, floor, trial)) {
       ++refused;
-      EXPECT_FALSE(dominates) << "trial " << trial << ": refused a dominating list";
       continue;
     }
     ++answered;
-    if (relevant[0] & ~active) ++first_not_best;
-    EXPECT_TRUE(dominates) << "trial " << trial;
-    const double brute = BruteForceLogMarginal(c.q, c.log_pi);
-    EXPECT_NEAR(sparse, brute, kExactAbsoluteTolerance + kExactRelativeTolerance * std::abs(brute))
-        << "trial " << trial;
+    if (relevant[0] & ~ActiveMask(c.q)) ++first_not_best;
   }
   // Both outcomes and both bounds were exercised.
   EXPECT_GT(answered, 500);
@@ -308,20 +319,7 @@ TEST(SparseLogMarginalTest, AlsoWhenARestrictionDroppedTheBestSubset) {
       if (!(z & dropped)) relevant.push_back(z);
     if (relevant.empty()) continue;
     ++best_dropped;
-    const uint64_t active = ActiveMask(c.q);
-    const double sparse = SparseLogMarginal(c.q, active, relevant, floor,
-                                            [&](uint64_t m) { return c.log_pi[m]; });
-    const bool dominates = ListedSumDominates(c, active, relevant, floor);
-    if (std::isnan(sparse)) {
-      ++refused;
-      EXPECT_FALSE(dominates) << "trial " << trial << ": refused a dominating list";
-      continue;
-    }
-    ++answered;
-    EXPECT_TRUE(dominates) << "trial " << trial << ": answered without dominance";
-    const double brute = BruteForceLogMarginal(c.q, c.log_pi);
-    EXPECT_NEAR(sparse, brute, kExactAbsoluteTolerance + kExactRelativeTolerance * std::abs(brute))
-        << "trial " << trial;
+    ++(ExpectSparseExactOrRefused(c, relevant, floor, trial) ? answered : refused);
   }
   EXPECT_GT(best_dropped, 1000);
   EXPECT_GT(answered, 100);
