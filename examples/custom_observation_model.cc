@@ -8,8 +8,9 @@
 //      (CheckObservationSpace),
 //   2. simulate a dataset with it through the public simulator,
 //   3. estimate r_obs, theta_obs and decay with CEM through the public fitting API,
-// and print truth against estimate. It exits with 1 if r_obs or theta_obs is off by
-// more than 1% or the check finds a problem, so the test suite runs it as a check that the recipe works.
+// and print truth against estimate. It exits with 1 if the check finds a problem or
+// r_obs or theta_obs is off by more than 1%, so the test suite runs it as a check
+// that the recipe works.
 //
 //   build/examples/custom_observation_model [trajectories]
 #include <cmath>

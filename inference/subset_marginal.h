@@ -30,7 +30,8 @@ struct StepEstimate {
 };
 
 // The number of set bits. std::popcount compiles to a library call without -mpopcnt
-// (Debian's baseline), and the engine asks once per step.
+// (Debian's baseline), about 4% of the samples of a wide-cone joint fit; the engine
+// asks once per step.
 inline int CountBits(uint64_t x) {
   x = x - ((x >> 1) & 0x5555555555555555ull);
   x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
@@ -106,11 +107,8 @@ double ExactLogMarginal(std::span<const double> q, uint64_t active, LogPi&& log_
 class LogProduct {
  public:
   void Add(const LogScaled& v) {
-    if (!std::isfinite(v.shift)) {
-      shift_ += v.shift;
-      return;
-    }
     shift_ += v.shift;
+    if (!std::isfinite(v.shift)) return;  // the shift is the value itself
     product_ *= v.scale;
     if (product_ < 0x1p-64 || product_ > 0x1p64) {
       int e = 0;
@@ -179,8 +177,8 @@ LogScaled SparseLogMarginalScaled(std::span<const double> q, uint64_t active,
   const double bound = shift - floor >= kRelevantWindow - 1e-6
                            ? kBestShiftBound
                            : std::exp(floor - shift + kDominance);
-  // 2^|A| by a shift: std::ldexp is a library call, about 8% of an evaluation of a
-  // wide cone.
+  // 2^|A| by a shift: std::ldexp is a library call, which took about 8% of the
+  // samples of a wide-cone joint fit.
   if (!(sum >= w_max * bound * static_cast<double>(uint64_t{1} << n_active)))
     return {kNaN, 1.0};
   return {shift, sum};

@@ -95,6 +95,7 @@ class ObservationSpace {
   virtual double Reach(std::span<const double> /*upper*/) const {
     return std::numeric_limits<double>::infinity();
   }
+
   // Optional: a smooth stand-in for the membership at temperature `temperature` (in
   // units of each parameter's scale; -> the hard membership as it goes to 0), with its
   // gradient with respect to the parameters. The Ceres refinement needs it; the
