@@ -4,6 +4,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "models/geometry.h"
 
@@ -46,6 +47,11 @@ class Report {
 
 std::vector<std::string> CheckObservationSpace(
     const ObservationSpace& space, const ObservationSpaceCheckOptions& options) {
+  if (options.boxes < 1 || options.points_per_box < 1 || options.obstacles < 1 ||
+      !(options.radius > 0.0) || !(options.extent >= 0.0))
+    throw std::invalid_argument(
+        "CheckObservationSpace: boxes, points_per_box and obstacles must be >= 1, radius > 0 "
+        "and extent >= 0");
   Report report;
   const std::vector<ParameterSpec> specs = space.parameters();
   bool sound = !specs.empty();  // nothing can be sampled from unusable bounds
@@ -86,7 +92,7 @@ std::vector<std::string> CheckObservationSpace(
     for (size_t i = 0; i < n; ++i) {
       const double w = full_upper[i] - full_lower[i];
       const double a = full_lower[i] + w * unit(rng), c = full_lower[i] + w * unit(rng);
-      // Some boxes are points, some a sliver, most a random sub-interval.
+      // Every tenth box is a point; the others are random sub-intervals.
       lower[i] = std::min(a, c);
       upper[i] = b % 10 == 0 ? lower[i] : std::max(a, c);
     }

@@ -29,7 +29,8 @@ struct ObservationSpaceCheckOptions {
   uint64_t seed = 1;
 };
 
-// What is checked, with every box inside the default bounds:
+// Throws std::invalid_argument on options out of range. What is checked, with every
+// box inside the default bounds:
 //   parameters()   at least one; names non-empty, distinct and not "p_obs" (the
 //                  detection factor's); finite default bounds with lower < upper;
 //   Bind           accepts every point of the box; weights are finite and in [0, 1];

@@ -142,5 +142,15 @@ TEST(ObservationSpaceCheckTest, UnusableParametersAreReportedWithoutSampling) {
               ElementsAre(HasSubstr("default bounds of 'r'")));
 }
 
+TEST(ObservationSpaceCheckTest, RefusesOptionsOutOfRange) {
+  for (auto bad : {+[](ObservationSpaceCheckOptions& o) { o.obstacles = -1; },
+                   +[](ObservationSpaceCheckOptions& o) { o.boxes = 0; },
+                   +[](ObservationSpaceCheckOptions& o) { o.radius = std::nan(""); }}) {
+    ObservationSpaceCheckOptions options;
+    bad(options);
+    EXPECT_THROW(CheckObservationSpace(ConeObservationSpace(), options), std::invalid_argument);
+  }
+}
+
 }  // namespace
 }  // namespace glimpse
