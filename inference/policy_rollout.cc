@@ -111,6 +111,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   std::vector<TrajectoryMetrics> learned(n), ref(n);
   PolicyComparison out;
   out.frechet.resize(n);
+  if (options.keep_trajectories) out.learned_trajectories.resize(n);
   std::atomic<size_t> done{0}, decisions{0};
   std::mutex progress_mutex;
   const auto started = std::chrono::steady_clock::now();
@@ -130,6 +131,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
     out.frechet[i] = NormalizedFrechet(pa, pb, world.start.position, world.goal);
     learned[i] = MeasureTrajectory(world, a, scenario.h, options);
     ref[i] = MeasureTrajectory(world, b, scenario.h, options);
+    if (options.keep_trajectories) out.learned_trajectories[i] = Trajectory{world, a};
     const size_t finished = ++done;
     if (options.progress) {
       std::lock_guard<std::mutex> lock(progress_mutex);

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "models/agent_model.h"
+#include "models/dataset.h"
 #include "models/diffusion/diffusion_policy.h"
 #include "models/scenario.h"
 
@@ -35,6 +36,7 @@ struct RolloutOptions {
   double agent_radius = 0.0;    // collision: centre distance < obstacle radius + this
   double proximity_radius = 20.0;
   int threads = 0;              // 0: all hardware threads
+  bool keep_trajectories = false;  // fill PolicyComparison::learned_trajectories
   std::function<void(size_t, size_t)> progress;
 };
 
@@ -53,6 +55,9 @@ struct PolicyComparison {
   std::vector<double> frechet;                   // per roll-out
   RolloutSummary learned, reference;
   double decisions_per_second = 0.0;             // learned policy, all threads
+  // The learned policy's roll-outs, layout i at index i, when keep_trajectories is set.
+  // The reference's are `SimulateScenario` with the same seed: same layouts, same draws.
+  std::vector<Trajectory> learned_trajectories;
 };
 
 // One roll-out of `policy` in `world`, detecting through `detection`.

@@ -1,22 +1,24 @@
 // glimpse rollout: drive the agent with a trained diffusion policy on new layouts,
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "examples/cli/cli_common.h"
 #include "inference/policy_rollout.h"
 #include "inference/simulator.h"
+#include "models/dataset_io.h"
 
 namespace glimpse::cli {
 
 void AddRolloutCommand(CLI::App& app) {
   struct Args {
-    std::string model, scenario = "paper-policy", sampler;
+    std::string model, scenario = "paper-policy", sampler, out;
     int trajectories = 100, threads = 0, executed = 0;
     double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
     uint64_t seed = 1000;
-    bool json = false;
+    bool json = false, force = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -36,6 +38,10 @@ void AddRolloutCommand(CLI::App& app) {
                   "actions executed per decision (default: the model's)");
   cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
   cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_option("--out", args->out,
+                  "also write the learned roll-outs as a dataset folder (the reference's: "
+                  "glimpse simulate with the same --seed)");
+  cmd->add_flag("--force", args->force, "replace an existing --out folder");
   cmd->add_flag("--json", args->json, "print one JSON object");
   cmd->callback([args, r, t, p]() {
     Scenario scenario = MakeScenario(args->scenario);
@@ -48,6 +54,9 @@ void AddRolloutCommand(CLI::App& app) {
     if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
     if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
+    // Fail before the work, not after it.
+    if (!args->out.empty() && std::filesystem::exists(args->out) && !args->force)
+      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
     const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
                                  args->temperature);
     RolloutOptions options;
@@ -55,9 +64,21 @@ void AddRolloutCommand(CLI::App& app) {
     options.trajectories = args->trajectories;
     options.agent_radius = args->agent_radius;
     options.threads = args->threads;
+    options.keep_trajectories = !args->out.empty();
     options.progress = [](size_t d, size_t total) { Progress("rollout", d, total); };
     const PolicyComparison c = CompareWithReference(scenario, policy, options);
     ProgressDone();
+    if (!args->out.empty()) {
+      Dataset rollouts;
+      rollouts.info.scenario = args->scenario;
+      rollouts.info.seed = args->seed;
+      rollouts.info.h = scenario.h;
+      rollouts.info.max_steps = scenario.max_steps;
+      rollouts.info.policy = "diffusion";
+      rollouts.info.truth = scenario.truth;
+      rollouts.trajectories = c.learned_trajectories;
+      WriteDataset(rollouts, args->out, args->force);
+    }
     auto rates = [](const RolloutSummary& s) {
       return nlohmann::json{{"goal_rate", s.goal_rate},
                             {"collision_rate", s.collision_rate},

@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "inference/frechet_distance.h"
+#include "inference/simulator.h"
 #include "models/dataset_io.h"
 
 namespace glimpse {
@@ -286,14 +288,47 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   EXPECT_EQ(k["frechet_normalized"]["per_trajectory"].size(), 2u);
   EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
   EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
-  // The same seed gives the same roll-outs on one and two threads.
-  const CommandResult two = Glimpse("rollout --model " + model.string() +
-                                    " --trajectories 2 --threads 2 --seed 3 --json");
+  // The same seed gives the same roll-outs on one and two threads; --out changes
+  // nothing printed.
+  const fs::path out = dir_ / "rollouts";
+  fs::remove_all(out);
+  const std::string two_threads = "rollout --model " + model.string() +
+                                  " --trajectories 2 --threads 2 --seed 3 --json --out " +
+                                  out.string();
+  const CommandResult two = Glimpse(two_threads);
   ASSERT_EQ(two.status, 0) << two.err;
   auto a = nlohmann::json::parse(two.out), b = k;
   a.erase("decisions_per_second");
   b.erase("decisions_per_second");
   EXPECT_EQ(a, b);
+
+  // The written roll-outs are the ones measured: against `simulate` with the same seed
+  // (the reference's layouts and draws) they give the printed Frechet distances.
+  const Dataset learned = ReadDataset(out.string());
+  ASSERT_EQ(learned.trajectories.size(), 2u);
+  EXPECT_EQ(learned.info.policy, "diffusion");
+  EXPECT_EQ(learned.info.seed, 3u);
+  Scenario scenario = MakeScenario("paper-policy");
+  scenario.trajectories = 2;
+  SimulationOptions options;
+  options.seed = 3;
+  const Dataset reference = SimulateScenario(scenario, PaperAgentModel(), options);
+  for (size_t i = 0; i < 2; ++i) {
+    const Trajectory& l = learned.trajectories[i];
+    const Trajectory& r = reference.trajectories[i];
+    ASSERT_EQ(l.world.obstacles.size(), r.world.obstacles.size());
+    for (size_t o = 0; o < l.world.obstacles.size(); ++o)
+      EXPECT_EQ(l.world.obstacles[o].CentreAt(0.0), r.world.obstacles[o].CentreAt(0.0));
+    std::vector<Vec2> pl, pr;
+    for (const AgentState& x : l.states) pl.push_back(x.position);
+    for (const AgentState& x : r.states) pr.push_back(x.position);
+    EXPECT_NEAR(NormalizedFrechet(pl, pr, l.world.start.position, l.world.goal),
+                k["frechet_normalized"]["per_trajectory"][i].get<double>(), 1e-9);
+  }
+  // An existing folder is never replaced without --force, and is left as it was.
+  const std::string written = Slurp(out / "trajectories.csv");
+  ExpectOneLineError(Glimpse(two_threads), "already exists");
+  EXPECT_EQ(Slurp(out / "trajectories.csv"), written);
 }
 
 // --conditioning cross_attention is recorded in the model file, and rollout runs the
