@@ -23,11 +23,16 @@ std::string TemporarySibling(const std::string& path) {
 
 }  // namespace
 
-void WriteFileAtomically(const std::string& given, const std::string& contents,
-                         bool overwrite) {
+void RefuseExistingOutput(const std::string& given, bool overwrite) {
   const std::string path = Normalised(given);
   if (!overwrite && fs::exists(path))
     throw std::runtime_error(path + ": already exists; pass --force to replace it");
+}
+
+void WriteFileAtomically(const std::string& given, const std::string& contents,
+                         bool overwrite) {
+  const std::string path = Normalised(given);
+  RefuseExistingOutput(path, overwrite);
   const std::string tmp = TemporarySibling(path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -51,9 +56,8 @@ void WriteFolderAtomically(const std::string& given, bool overwrite,
                            const std::function<bool(const std::string&)>& may_replace,
                            const std::function<void(const std::string&)>& fill) {
   const std::string dir = Normalised(given);
+  RefuseExistingOutput(dir, overwrite);
   const bool exists = fs::exists(dir);
-  if (exists && !overwrite)
-    throw std::runtime_error(dir + ": already exists; pass --force to replace it");
   if (exists && !may_replace(dir))
     throw std::runtime_error(dir + ": exists and is not a glimpse output; refusing to replace it");
   const std::string tmp = TemporarySibling(dir);

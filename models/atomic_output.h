@@ -10,6 +10,10 @@
 
 namespace glimpse {
 
+// Throws std::runtime_error naming the path if it exists and !overwrite. Commands call
+// it before long work, so that a refusal to replace an output never comes after it.
+void RefuseExistingOutput(const std::string& path, bool overwrite);
+
 // Writes `contents` to `path` atomically. Throws std::runtime_error naming the path if
 // it exists and !overwrite, or on any I/O failure.
 void WriteFileAtomically(const std::string& path, const std::string& contents,

@@ -1,7 +1,6 @@
 // glimpse estimate: fits observation parameters to a dataset folder.
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <cstdio>
 #include <memory>
 
@@ -41,8 +40,7 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_flag("--force", args->force, "replace an existing --out file");
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
   cmd->callback([args]() {
-    if (!args->out.empty() && !args->force && std::filesystem::exists(args->out))
-      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
     auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
     FitOptions options;
     options.estimator = args->estimator;

@@ -1,12 +1,12 @@
 // glimpse rollout: drive the agent with a trained diffusion policy on new layouts,
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 
 #include "examples/cli/cli_common.h"
 #include "inference/policy_rollout.h"
 #include "inference/simulator.h"
+#include "models/atomic_output.h"
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
@@ -55,8 +55,7 @@ void AddRolloutCommand(CLI::App& app) {
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
     if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
     // Fail before the work, not after it.
-    if (!args->out.empty() && std::filesystem::exists(args->out) && !args->force)
-      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
     const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
                                  args->temperature);
     RolloutOptions options;

@@ -1,10 +1,10 @@
 // glimpse simulate: writes a dataset folder (models/dataset_io.h).
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 
 #include "examples/cli/cli_common.h"
 #include "inference/simulator.h"
+#include "models/atomic_output.h"
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
@@ -51,8 +51,7 @@ void AddSimulateCommand(CLI::App& app) {
     if (args->sigma_v < 0 || args->sigma_omega < 0 || !(args->lapse >= 0 && args->lapse < 1))
       throw std::invalid_argument("noise: sigmas must be >= 0 and lapse in [0, 1)");
     // Fail before the work, not after it.
-    if (std::filesystem::exists(args->out) && !args->force)
-      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    RefuseExistingOutput(args->out, args->force);
     SimulationOptions options;
     options.seed = args->seed;
     options.threads = args->threads;

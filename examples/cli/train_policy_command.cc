@@ -8,6 +8,7 @@
 
 #include "estimators/diffusion_policy_trainer.h"
 #include "examples/cli/cli_common.h"
+#include "models/atomic_output.h"
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
@@ -57,8 +58,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->callback([args]() {
     const std::string checkpoint = args->checkpoint.empty() ? args->out + ".ckpt" : args->checkpoint;
     // Refuse before the work, not after it.
-    if (std::filesystem::exists(args->out) && !args->force)
-      throw std::runtime_error(args->out + ": already exists; pass --force to replace it");
+    RefuseExistingOutput(args->out, args->force);
     if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
