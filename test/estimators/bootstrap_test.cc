@@ -18,9 +18,7 @@
 #include <vector>
 
 #include "estimators/observation_fit.h"
-#include "inference/simulator.h"
 #include "models/agent_model.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

@@ -13,9 +13,7 @@
 #include "estimators/profile_estimator.h"
 #include "estimators/uncertainty.h"
 #include "inference/profile_likelihood.h"
-#include "inference/simulator.h"
 #include "models/agent_model.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

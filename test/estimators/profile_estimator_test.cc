@@ -14,9 +14,7 @@
 
 #include "estimators/observation_fit.h"
 #include "inference/profile_likelihood.h"
-#include "inference/simulator.h"
 #include "models/agent_model.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

@@ -10,8 +10,6 @@
 #include <cmath>
 #include <vector>
 
-#include "inference/simulator.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

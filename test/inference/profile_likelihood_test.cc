@@ -13,9 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "inference/simulator.h"
 #include "models/agent_model.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

@@ -10,10 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "inference/simulator.h"
 #include "inference/trajectory_likelihood.h"
 #include "models/agent_model.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

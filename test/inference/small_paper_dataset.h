@@ -3,8 +3,7 @@
 // an explicit seed and thread count.
 //
 //   const auto data = SmallPaperDataset({.r_obs = 40, .theta_obs = 0.5, .p_obs = 0.7,
-//                                        .trajectories = 4, .max_steps = 500, .seed =
-//                                        31});
+//                                        .trajectories = 4, .max_steps = 500, .seed = 31});
 #pragma once
 
 #include <cstdint>

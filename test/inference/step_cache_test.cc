@@ -9,9 +9,7 @@
 #include <memory>
 #include <vector>
 
-#include "inference/simulator.h"
 #include "models/cone_observation_space.h"
-#include "models/scenario.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <filesystem>
 
-#include "inference/simulator.h"
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/unet_forward.h"
 #include "test/inference/small_paper_dataset.h"
