@@ -34,22 +34,25 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
     const Trajectory& tr = data.trajectories[id];
     const int steps = static_cast<int>(tr.states.size()) - 1;
     if (steps < 1) return;
-    std::vector<float> frames(static_cast<size_t>(steps) * f);
-    ObservationFrame frame;
-    frame.goal = tr.world.goal;
+    // What was noticed at each step, drawn once; encoded per sample, since in the
+    // agent frame a frame's encoding depends on the decision it conditions.
+    std::vector<ObservationFrame> frames(steps);
     for (int t = 0; t < steps; ++t) {
-      frame.state = tr.states[t];
-      NoticeObstacles(tr.world, *detection, draws, id, t, t * data.info.h, frame.state,
-                      frame.detected);
-      EncodeFrame(frame, enc, std::span<float>(frames).subspan(static_cast<size_t>(t) * f, f));
+      frames[t].state = tr.states[t];
+      frames[t].goal = tr.world.goal;
+      NoticeObstacles(tr.world, *detection, draws, id, t, t * data.info.h, frames[t].state,
+                      frames[t].detected);
     }
     Demonstrations& part = parts[j];
     for (int t = 0; t < steps; t += options.frame_step) {
+      const AgentState& now = tr.states[t];
       for (int k = 0; k < n; ++k) {
         const int at = std::max(t - s * (n - 1 - k), 0);
-        part.conditions.insert(part.conditions.end(), frames.begin() + at * f,
-                               frames.begin() + (at + 1) * f);
+        part.conditions.resize(part.conditions.size() + f);
+        EncodeFrame(frames[at], now, enc,
+                    std::span<float>(part.conditions).subspan(part.conditions.size() - f));
       }
+      const size_t first = part.actions.size();
       for (int k = 0; k < h; ++k) {
         const AgentState& from = tr.states[std::min(t + k * s, steps)];
         const AgentState& to = tr.states[std::min(t + (k + 1) * s, steps)];
@@ -57,6 +60,7 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
         part.actions.push_back(static_cast<float>(to.position.y() - from.position.y()));
         part.actions.push_back(static_cast<float>(WrapAngle(to.psi - from.psi)));
       }
+      ActionsToPolicyFrame(enc, now, std::span<float>(part.actions).subspan(first));
       part.trajectory.push_back(id);
     }
   });

@@ -2,7 +2,8 @@
 // had observed (the last observation_steps frames, action_stride steps apart) and the
 // horizon displacements it then made, each over action_stride steps:
 //   a_k = (p_{t+(k+1)s} - p_{t+ks}, wrap(psi_{t+(k+1)s} - psi_{t+ks})),  k < horizon,
-// indices clamped to the trajectory's ends (the agent stands still after the goal).
+// indices clamped to the trajectory's ends (the agent stands still after the goal),
+// expressed in the encoder's frame at step t (observation_encoder.h: world or agent).
 // What the agent had detected at step t is re-drawn exactly as the simulator drew it
 // (NoticeObstacles with the dataset's seed and truth), so a simulated dataset gives the
 // policy exactly the obstacles the demonstrator noticed, and never others.
@@ -32,7 +33,7 @@ struct Demonstrations {
   int horizon = 0;
   static constexpr int kActionDim = 3;
   std::vector<float> conditions;       // size() * cond_dim
-  std::vector<float> actions;          // size() * horizon * kActionDim, raw units
+  std::vector<float> actions;          // size() * horizon * kActionDim, raw units, policy frame
   std::vector<uint32_t> trajectory;    // the dataset trajectory of each sample
 
   size_t size() const { return trajectory.size(); }

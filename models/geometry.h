@@ -36,9 +36,12 @@ class LocalFrame {
   LocalFrame(const Vec2& origin, double heading)
       : origin_(origin), c_(std::cos(heading)), s_(std::sin(heading)) {}
   Vec2 operator()(const Vec2& point) const {
-    const Vec2 d = point - origin_;
-    return Vec2(c_ * d.x() + s_ * d.y(), -s_ * d.x() + c_ * d.y());
+    return Rotate(point - origin_);
   }
+  // A direction (a displacement, not a point): rotated only.
+  Vec2 Rotate(const Vec2& d) const { return Vec2(c_ * d.x() + s_ * d.y(), -s_ * d.x() + c_ * d.y()); }
+  // The inverse of Rotate: a direction in this frame back in the world's.
+  Vec2 Unrotate(const Vec2& d) const { return Vec2(c_ * d.x() - s_ * d.y(), s_ * d.x() + c_ * d.y()); }
 
  private:
   Vec2 origin_;

@@ -16,6 +16,7 @@ namespace glimpse::cli {
 void AddTrainPolicyCommand(CLI::App& app) {
   struct Args {
     std::string data, out, checkpoint, down_dims = "64,128,256", conditioning = "film";
+    std::string frame = "world";
     int steps = 4000, batch_size = 256, threads = 0, stride = 4, horizon = 16, kernel = 5;
     int attention_heads = UnetConfig{}.attention_heads, token_dim = UnetConfig{}.token_dim;
     int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
@@ -50,6 +51,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
                   "cross_attention: width of the memory tokens (default 64)");
   cmd->add_option("--max-obstacles", args->max_obstacles,
                   "nearest detected obstacles encoded (default 5)");
+  cmd->add_option("--frame", args->frame,
+                  "world (default) or agent: the frame of observations and actions "
+                  "(agent: origin at the agent, x along its sensor)");
   cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
   cmd->add_option("--checkpoint", args->checkpoint, "checkpoint file (default OUT.ckpt)");
   cmd->add_flag("--resume", args->resume, "continue from the checkpoint");
@@ -75,6 +79,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
     o.threads = args->threads;
     o.validation_every = args->validation_every;
     o.observation.max_obstacles = args->max_obstacles;
+    if (!ParsePolicyFrame(args->frame, &o.observation.frame))
+      throw std::invalid_argument("train-policy: --frame '" + args->frame +
+                                  "'; must be world or agent");
     o.unet.horizon = args->horizon;
     o.unet.kernel_size = args->kernel;
     o.unet.down_dims.clear();

@@ -33,7 +33,8 @@ nlohmann::json HeaderJson(const DiffusionModel& m) {
   h["observation"] = {{"observation_steps", m.observation.observation_steps},
                       {"max_obstacles", m.observation.max_obstacles},
                       {"position_scale", m.observation.position_scale},
-                      {"obstacle_scale", m.observation.obstacle_scale}};
+                      {"obstacle_scale", m.observation.obstacle_scale},
+                      {"frame", PolicyFrameName(m.observation.frame)}};
   h["normalizer"] = {{"min", m.normalizer.min()}, {"max", m.normalizer.max()}};
   h["policy"] = {{"action_space", "displacement"},
                  {"action_stride", m.policy.action_stride},
@@ -147,6 +148,10 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
     m.observation.max_obstacles = o.at("max_obstacles").get<int>();
     m.observation.position_scale = o.at("position_scale").get<double>();
     m.observation.obstacle_scale = o.at("obstacle_scale").get<double>();
+    // Absent in files written before the agent frame existed: those are world.
+    const std::string frame = o.value("frame", std::string("world"));
+    if (!ParsePolicyFrame(frame, &m.observation.frame))
+      throw fail("observation.frame = '" + frame + "'; this build knows 'world' and 'agent'");
     const auto& n = h.at("normalizer");
     m.normalizer = ActionNormalizer(n.at("min").get<std::vector<double>>(),
                                     n.at("max").get<std::vector<double>>());

@@ -61,6 +61,7 @@ void DiffusionPolicy::Plan(std::span<const ObservationFrame> history,
     schedule_.Apply(plan_[j], eps_, actions, draws(j + 1));
   }
   model_->normalizer.Unnormalize(actions);
+  ActionsToWorld(model_->observation, history.back().state, actions);
 }
 
 }  // namespace glimpse

@@ -46,7 +46,8 @@ class DiffusionPolicy {
   int NormalsPerDecision() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
   int ActionsSize() const { return model_->unet.horizon * model_->unet.action_dim; }
 
-  // Writes ActionsSize() floats: the planned displacements, raw units. Not thread-safe
+  // Writes ActionsSize() floats: the planned displacements, raw units, in the world
+  // frame whatever frame the model works in. Not thread-safe
   // (scratch buffers): copy the policy per thread; copies share the model.
   void Plan(std::span<const ObservationFrame> history, std::span<const float> normals,
             std::span<float> actions);

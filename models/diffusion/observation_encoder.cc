@@ -8,6 +8,17 @@
 
 namespace glimpse {
 
+const char* PolicyFrameName(PolicyFrame frame) {
+  return frame == PolicyFrame::kAgent ? "agent" : "world";
+}
+
+bool ParsePolicyFrame(const std::string& name, PolicyFrame* frame) {
+  if (name == "world") *frame = PolicyFrame::kWorld;
+  else if (name == "agent") *frame = PolicyFrame::kAgent;
+  else return false;
+  return true;
+}
+
 bool ObservationEncoderConfig::IsValid(std::string* why) const {
   auto fail = [&](const std::string& message) {
     if (why) *why = message;
@@ -22,25 +33,34 @@ bool ObservationEncoderConfig::IsValid(std::string* why) const {
   return true;
 }
 
-void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& config,
-                 std::span<float> out) {
+void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
+                 const ObservationEncoderConfig& config, std::span<float> out) {
   if (out.size() != static_cast<size_t>(config.frame_dim()))
     throw std::invalid_argument("EncodeFrame: output has " + std::to_string(out.size()) +
                                 " floats; frame_dim is " + std::to_string(config.frame_dim()));
+  const bool agent = config.frame == PolicyFrame::kAgent;
+  // World: the identity frame; agent: the frame at `now`.
+  const LocalFrame view = agent ? LocalFrame(now.position, now.psi) : LocalFrame(Vec2::Zero(), 0.0);
+  const double turn = agent ? now.psi : 0.0;
   const Vec2 p = frame.state.position;
-  const Vec2 g = (frame.goal - p) / config.position_scale;
+  const Vec2 at = view(p) / config.position_scale;
+  // Offsets are from the frame's own position in the world frame, from the decision's
+  // position in the agent frame (where the agent is now is what it acts from).
+  const Vec2 from = agent ? now.position : p;
+  const Vec2 g = view.Rotate(frame.goal - from) / config.position_scale;
   const float head[8] = {
-      static_cast<float>(p.x() / config.position_scale),
-      static_cast<float>(p.y() / config.position_scale),
-      static_cast<float>(std::cos(frame.state.phi)),
-      static_cast<float>(std::sin(frame.state.phi)),
-      static_cast<float>(std::cos(frame.state.psi)),
-      static_cast<float>(std::sin(frame.state.psi)),
+      static_cast<float>(at.x()),
+      static_cast<float>(at.y()),
+      static_cast<float>(std::cos(frame.state.phi - turn)),
+      static_cast<float>(std::sin(frame.state.phi - turn)),
+      static_cast<float>(std::cos(frame.state.psi - turn)),
+      static_cast<float>(std::sin(frame.state.psi - turn)),
       static_cast<float>(g.x()),
       static_cast<float>(g.y())};
   std::copy(head, head + 8, out.begin());
   std::fill(out.begin() + 8, out.end(), 0.0f);
 
+  // Nearest to the agent when it detected them.
   std::vector<size_t> order(frame.detected.size());
   std::iota(order.begin(), order.end(), 0);
   auto distance = [&](size_t k) { return (frame.detected[k].centre - p).squaredNorm(); };
@@ -49,13 +69,18 @@ void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& 
   const size_t slots = std::min(order.size(), static_cast<size_t>(config.max_obstacles));
   for (size_t s = 0; s < slots; ++s) {
     const DetectedObstacle& o = frame.detected[order[s]];
-    const Vec2 d = (o.centre - p) / config.obstacle_scale;
+    const Vec2 d = view.Rotate(o.centre - from) / config.obstacle_scale;
     float* slot = out.data() + 8 + 4 * s;
     slot[0] = static_cast<float>(d.x());
     slot[1] = static_cast<float>(d.y());
     slot[2] = static_cast<float>(o.radius / config.obstacle_scale);
     slot[3] = 1.0f;
   }
+}
+
+void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& config,
+                 std::span<float> out) {
+  EncodeFrame(frame, frame.state, config, out);
 }
 
 void EncodeHistory(std::span<const ObservationFrame> history,
@@ -69,8 +94,39 @@ void EncodeHistory(std::span<const ObservationFrame> history,
   for (int j = 0; j < n; ++j) {
     // Slot j holds the frame n-1-j steps before now, or the oldest one available.
     const int back = std::min(n - 1 - j, available - 1);
-    EncodeFrame(history[available - 1 - back], config, out.subspan(j * f, f));
+    EncodeFrame(history[available - 1 - back], history.back().state, config,
+                out.subspan(j * f, f));
   }
+}
+
+namespace {
+
+template <bool kToWorld>
+void RotateActions(const ObservationEncoderConfig& config, const AgentState& now,
+                   std::span<float> actions) {
+  if (actions.size() % 3 != 0)
+    throw std::invalid_argument("actions: " + std::to_string(actions.size()) +
+                                " floats are not (dx, dy, dpsi) triples");
+  if (config.frame == PolicyFrame::kWorld) return;
+  const LocalFrame view(now.position, now.psi);
+  for (size_t i = 0; i < actions.size(); i += 3) {
+    const Vec2 d(actions[i], actions[i + 1]);
+    const Vec2 r = kToWorld ? view.Unrotate(d) : view.Rotate(d);
+    actions[i] = static_cast<float>(r.x());
+    actions[i + 1] = static_cast<float>(r.y());
+  }
+}
+
+}  // namespace
+
+void ActionsToPolicyFrame(const ObservationEncoderConfig& config, const AgentState& now,
+                          std::span<float> actions) {
+  RotateActions<false>(config, now, actions);
+}
+
+void ActionsToWorld(const ObservationEncoderConfig& config, const AgentState& now,
+                    std::span<float> actions) {
+  RotateActions<true>(config, now, actions);
 }
 
 }  // namespace glimpse

@@ -10,9 +10,18 @@
 //   empty slots are all zero (the mask is the 1).
 // The conditioning vector is the frames oldest first: observation_steps * frame_dim().
 // Before the first step of a trajectory the first frame is repeated.
+//
+// PolicyFrame::kAgent expresses every frame of a decision, and the actions it plans,
+// in the agent's frame at the decision: origin at the current position, x along the
+// current psi. Then p is the frame's position in it (0 now), phi and psi are relative
+// to the current psi, and goal and obstacle offsets are from the current position,
+// rotated. The reference policy is invariant under moving and turning the whole
+// scene, and this frame gives the network that invariance instead of making it learn
+// it; action displacements (dx, dy) are forward and leftward, dpsi unchanged.
 #pragma once
 
 #include <span>
+#include <string>
 #include <vector>
 
 #include "models/agent_state.h"
@@ -26,11 +35,16 @@ struct ObservationFrame {
   std::vector<DetectedObstacle> detected;
 };
 
+enum class PolicyFrame { kWorld, kAgent };
+const char* PolicyFrameName(PolicyFrame frame);                // "world", "agent"
+bool ParsePolicyFrame(const std::string& name, PolicyFrame* frame);
+
 struct ObservationEncoderConfig {
   int observation_steps = 2;
   int max_obstacles = 5;          // nearest detected obstacles encoded; farther dropped
   double position_scale = 640.0;  // world units per feature unit (agent, goal)
   double obstacle_scale = 100.0;  // world units per feature unit (obstacle offsets)
+  PolicyFrame frame = PolicyFrame::kWorld;  // of observations and actions (above)
 
   int frame_dim() const { return 8 + 4 * max_obstacles; }
   int cond_dim() const { return observation_steps * frame_dim(); }
@@ -38,7 +52,11 @@ struct ObservationEncoderConfig {
   bool operator==(const ObservationEncoderConfig&) const = default;
 };
 
-// Writes config.frame_dim() floats to `out`.
+// Writes config.frame_dim() floats to `out`; `now` is the agent's state at the
+// decision (the origin of PolicyFrame::kAgent; kWorld ignores it).
+void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
+                 const ObservationEncoderConfig& config, std::span<float> out);
+// The frame seen from its own state.
 void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& config,
                  std::span<float> out);
 
@@ -46,5 +64,12 @@ void EncodeFrame(const ObservationFrame& frame, const ObservationEncoderConfig& 
 // than observation_steps frames repeat the oldest. Throws on an empty history.
 void EncodeHistory(std::span<const ObservationFrame> history,
                    const ObservationEncoderConfig& config, std::span<float> out);
+
+// Action displacements (dx, dy, dpsi) triples, in place: from the world into the
+// policy's frame at `now`, and back. Identities for PolicyFrame::kWorld.
+void ActionsToPolicyFrame(const ObservationEncoderConfig& config, const AgentState& now,
+                          std::span<float> actions);
+void ActionsToWorld(const ObservationEncoderConfig& config, const AgentState& now,
+                    std::span<float> actions);
 
 }  // namespace glimpse

@@ -57,6 +57,36 @@ TEST(DemonstrationsTest, DisplacementsByHandClampedAtTheEnd) {
   EXPECT_EQ(BuildDemonstrations(d, PaperAgentModel(), o, ids).size(), 3u);  // t = 0, 4, 8
 }
 
+// The straight line turned to run along +y: in the agent frame its actions are forward
+// (3, 0), whatever the world direction; the goal is ahead.
+TEST(DemonstrationsTest, AgentFrameActionsAreForward) {
+  Dataset d = StraightLine(10, {});
+  for (AgentState& x : d.trajectories[0].states) {
+    x.position = Vec2(7, x.position.x());
+    x.phi = x.psi = kPi / 2;
+  }
+  d.trajectories[0].world.goal = Vec2(7, 1000);
+  DemonstrationOptions o;
+  o.action_stride = 3;
+  o.horizon = 2;
+  o.observation.max_obstacles = 0;
+  o.observation.frame = PolicyFrame::kAgent;
+  const std::vector<uint32_t> ids = {0};
+  const Demonstrations demos = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  const float* a = demos.actions.data();  // sample t = 0
+  EXPECT_NEAR(a[0], 3.0f, 1e-5);
+  EXPECT_NEAR(a[1], 0.0f, 1e-5);
+  EXPECT_NEAR(a[3], 3.0f, 1e-5);
+  EXPECT_NEAR(a[4], 0.0f, 1e-5);
+  // Sample t = 5, newest frame: at the origin, goal 995 ahead; oldest frame 3 behind.
+  const float* c = demos.conditions.data() + 5 * demos.cond_dim;
+  const int f = demos.cond_dim / 2;
+  EXPECT_NEAR(c[0], -3.0f / 640.0f, 1e-6);
+  EXPECT_NEAR(c[f], 0.0f, 1e-6);
+  EXPECT_NEAR(c[f + 6], 995.0f / 640.0f, 1e-5);
+  EXPECT_NEAR(c[f + 7], 0.0f, 1e-5);
+}
+
 TEST(DemonstrationsTest, ObservationsHoldOnlyWhatTheConeNoticed) {
   // Ahead within range (seen), behind (never seen), far ahead (seen once near).
   const Dataset d = StraightLine(40, {Obstacle::Static({20, 0}, 2.5), Obstacle::Static({-15, 0}, 2.5),

@@ -106,6 +106,29 @@ TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused)
   }
 }
 
+TEST_F(DiffusionModelFileTest, FrameRoundTripsOldFilesAreWorldAndUnknownIsRefused) {
+  DiffusionModel m = SmallDiffusionModel();
+  m.observation.frame = PolicyFrame::kAgent;
+  WriteDiffusionModel(Path("agent.gdp"), m, false);
+  EXPECT_EQ(ReadDiffusionModel(Path("agent.gdp")).observation.frame, PolicyFrame::kAgent);
+
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
+  const std::string good = Bytes(Path("m.gdp"));
+  const std::string field = R"("frame":"world",)";
+  Put(Path("old.gdp"), ReplaceInHeader(good, field, ""));
+  ASSERT_EQ(Bytes(Path("old.gdp")).find("frame"), std::string::npos);
+  EXPECT_EQ(ReadDiffusionModel(Path("old.gdp")).observation, SmallDiffusionModel().observation);
+
+  Put(Path("other.gdp"), ReplaceInHeader(good, field, R"("frame":"body",)"));
+  try {
+    ReadDiffusionModel(Path("other.gdp"));
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("other.gdp"));
+    EXPECT_THAT(e.what(), HasSubstr("observation.frame = 'body'"));
+  }
+}
+
 TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
   Put(Path("m.gdp"), "mine");
   EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false), std::runtime_error);

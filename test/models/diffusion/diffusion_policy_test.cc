@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -53,6 +54,42 @@ TEST(DiffusionPolicyTest, TemperatureZeroIgnoresTheDraws) {
   // ... and is the decision from all-zero draws at any temperature.
   EXPECT_EQ(a, Decide(hot, std::vector<float>(hot.NormalsPerDecision(), 0.0f)));
   EXPECT_NE(Decide(hot, Normals(hot, 1)), Decide(hot, Normals(hot, 2)));
+}
+
+// In the agent frame, moving and turning the whole scene turns the planned world
+// displacements with it and leaves the turns (dpsi) alone; in the world frame it does
+// not, so the check can fail.
+TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
+  std::vector<ObservationFrame> h = History();
+  h[1].state.position = Vec2(103, 121);
+  h[1].state.phi = h[1].state.psi = 0.3;
+  for (ObservationFrame& f : h) f.detected = {{Vec2(130, 140), 10.0}};
+  const double turn = -1.9;
+  const LocalFrame by_turn(Vec2::Zero(), -turn);  // Rotate() turns by +turn
+  std::vector<ObservationFrame> moved = h;
+  for (ObservationFrame& f : moved) {
+    f.state.position = by_turn.Rotate(f.state.position) + Vec2(20, -300);
+    f.state.phi = f.state.psi = WrapAngle(f.state.psi + turn);
+    f.goal = by_turn.Rotate(f.goal) + Vec2(20, -300);
+    for (DetectedObstacle& o : f.detected) o.centre = by_turn.Rotate(o.centre) + Vec2(20, -300);
+  }
+  for (PolicyFrame frame : {PolicyFrame::kAgent, PolicyFrame::kWorld}) {
+    DiffusionModel m = SmallDiffusionModel();
+    m.observation.frame = frame;
+    DiffusionPolicy policy(m, "ddim-10");
+    const std::vector<float> z = Normals(policy, 4);
+    std::vector<float> a(policy.ActionsSize()), b(policy.ActionsSize());
+    policy.Plan(h, z, a);
+    policy.Plan(moved, z, b);
+    double largest = 0;
+    for (size_t i = 0; i < a.size(); i += 3) {
+      const Vec2 expected = by_turn.Rotate(Vec2(a[i], a[i + 1]));
+      largest = std::max({largest, std::abs(b[i] - expected.x()), std::abs(b[i + 1] - expected.y()),
+                          std::abs(static_cast<double>(b[i + 2] - a[i + 2]))});
+    }
+    if (frame == PolicyFrame::kAgent) EXPECT_LT(largest, 1e-3);
+    else EXPECT_GT(largest, 0.05);
+  }
 }
 
 TEST(DiffusionPolicyTest, RejectsABadTemperature) {
