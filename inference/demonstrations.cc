@@ -78,6 +78,18 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
   return out;
 }
 
+std::vector<uint32_t> GoalReachingTrajectories(const Dataset& data,
+                                               std::span<const uint32_t> ids) {
+  std::vector<uint32_t> out;
+  for (const uint32_t id : ids) {
+    if (id >= data.trajectories.size())
+      throw std::invalid_argument("trajectory " + std::to_string(id) + " is not in the dataset");
+    const Trajectory& tr = data.trajectories[id];
+    if (!tr.states.empty() && tr.world.GoalReached(tr.states.back().position)) out.push_back(id);
+  }
+  return out;
+}
+
 void SplitTrajectories(size_t count, double validation_fraction, uint64_t seed,
                        std::vector<uint32_t>& training, std::vector<uint32_t>& validation) {
   if (!(validation_fraction >= 0.0 && validation_fraction < 1.0))

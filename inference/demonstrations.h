@@ -45,6 +45,11 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
                                    const DemonstrationOptions& options,
                                    std::span<const uint32_t> ids);
 
+// Of `ids`, those whose last state reached the goal, in the same order: behaviour
+// cloning from successful demonstrations only (a reference that orbits an obstacle
+// until the step limit would otherwise teach orbiting).
+std::vector<uint32_t> GoalReachingTrajectories(const Dataset& data, std::span<const uint32_t> ids);
+
 // The trajectories of a dataset split in two by a seeded shuffle, never by frame:
 // `validation_fraction` of them (at least one when there are two or more) go to
 // validation.

@@ -22,7 +22,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
     double learning_rate = 5e-4, validation_fraction = 0.05;
     uint64_t seed = 1;
-    bool resume = false, force = false, json = false;
+    bool resume = false, force = false, json = false, goal_reached_only = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -55,6 +55,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                   "world (default) or agent: the frame of observations and actions "
                   "(agent: origin at the agent, x along its sensor)");
   cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
+  cmd->add_flag("--goal-reached-only", args->goal_reached_only,
+                "learn only from trajectories that reached the goal (after the split)");
   cmd->add_option("--checkpoint", args->checkpoint, "checkpoint file (default OUT.ckpt)");
   cmd->add_flag("--resume", args->resume, "continue from the checkpoint");
   cmd->add_flag("--force", args->force, "replace an existing model file and checkpoint");
@@ -113,7 +115,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                      {"steps", o.steps},
                                      {"batch_size", o.batch_size},
                                      {"learning_rate", o.learning_rate},
-                                     {"seed", o.seed}}
+                                     {"seed", o.seed},
+                                     {"frame", args->frame},
+                                     {"goal_reached_only", args->goal_reached_only}}
                           .dump();
     auto first_step = std::make_shared<int>(-1);  // a resumed run starts past 0
     o.progress = [first_step](int step, int total, double loss, double val, double elapsed) {
@@ -129,6 +133,15 @@ void AddTrainPolicyCommand(CLI::App& app) {
     std::vector<uint32_t> train_ids, val_ids;
     SplitTrajectories(data.trajectories.size(), args->validation_fraction, args->seed, train_ids,
                       val_ids);
+    if (args->goal_reached_only) {
+      const size_t before = train_ids.size() + val_ids.size();
+      train_ids = GoalReachingTrajectories(data, train_ids);
+      val_ids = GoalReachingTrajectories(data, val_ids);
+      std::fprintf(stderr, "train-policy: %zu of %zu trajectories reached the goal\n",
+                   train_ids.size() + val_ids.size(), before);
+      if (train_ids.empty())
+        throw std::invalid_argument(args->data + ": no training trajectory reached the goal");
+    }
     DemonstrationOptions d;
     d.observation = o.observation;
     d.action_stride = args->stride;

@@ -153,6 +153,18 @@ TEST(DemonstrationsTest, SplitIsByTrajectorySeededAndComplete) {
   EXPECT_THROW(SplitTrajectories(10, 1.0, 1, c, d), std::invalid_argument);
 }
 
+TEST(DemonstrationsTest, GoalReachingKeepsOnlyTrajectoriesThatEndAtTheGoal) {
+  Dataset d = StraightLine(10, {});  // ends at x = 10, goal at 1000: not reached
+  d.trajectories.push_back(d.trajectories[0]);
+  d.trajectories[1].world.goal = Vec2(12, 0);  // within the tolerance of 15
+  d.trajectories.push_back(d.trajectories[1]);
+  d.trajectories[2].states.clear();
+  const std::vector<uint32_t> ids = {2, 1, 0};
+  EXPECT_EQ(GoalReachingTrajectories(d, ids), std::vector<uint32_t>{1});
+  const std::vector<uint32_t> missing = {3};
+  EXPECT_THROW(GoalReachingTrajectories(d, missing), std::invalid_argument);
+}
+
 TEST(DemonstrationsTest, EmptyDatasetIsRefused) {
   Dataset d = StraightLine(0, {});
   const std::vector<uint32_t> ids = {0};
