@@ -6,15 +6,17 @@
 # and with the three observation models of the paper's modularity table, each next to
 # the reference policy on the same layouts. Prints a Markdown table on stdout.
 #
-#   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS]
+#   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS] [TRAIN-POLICY FLAGS...]
 # defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid), the
-# trainer's optimiser steps (train-policy --steps).
+# trainer's optimiser steps (train-policy --steps); further arguments go to
+# train-policy (e.g. --frame agent).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-$(mktemp -d)}
 model=${2:-$work/policy.gdp}
 sampler=${3:-hybrid}
 steps=${4:+--steps $4}
+shift $(( $# < 4 ? $# : 4 ))
 glimpse=build/glimpse
 mkdir -p "$work"
 
@@ -22,7 +24,7 @@ data="$work/paper-policy"
 [ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 --out "$data" >/dev/null 2>&1
 if [ ! -e "$model" ]; then
   resume=""; [ -e "$model.ckpt" ] && resume="--resume"
-  "$glimpse" train-policy --data "$data" --out "$model" $steps $resume --json >"$work/train.json"
+  "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json"
 fi
 
 echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | reference goal / collision / proximity |"
