@@ -137,10 +137,10 @@ void AddTrainPolicyCommand(CLI::App& app) {
       const size_t before = train_ids.size() + val_ids.size();
       train_ids = GoalReachingTrajectories(data, train_ids);
       val_ids = GoalReachingTrajectories(data, val_ids);
-      std::fprintf(stderr, "train-policy: %zu of %zu trajectories reached the goal\n",
-                   train_ids.size() + val_ids.size(), before);
       if (train_ids.empty())
         throw std::invalid_argument(args->data + ": no training trajectory reached the goal");
+      std::fprintf(stderr, "train-policy: %zu of %zu trajectories reached the goal\n",
+                   train_ids.size() + val_ids.size(), before);
     }
     DemonstrationOptions d;
     d.observation = o.observation;

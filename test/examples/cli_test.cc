@@ -365,6 +365,42 @@ TEST_F(CliTest, TrainPolicyWithCrossAttentionThenRollout) {
   EXPECT_FALSE(fs::exists(never));
 }
 
+// --frame agent is recorded in the model file and rolled out; --goal-reached-only
+// says how many trajectories it kept and refuses a dataset where none reached the goal.
+TEST_F(CliTest, TrainPolicyInTheAgentFrameFromGoalReachingTrajectories) {
+  const fs::path model = dir_ / "agent.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  const CommandResult r = Glimpse("train-policy --data " + Data().string() + " --out " +
+                                  model.string() + " --steps 2 --down-dims 16,32 --frame-step 8" +
+                                  " --threads 1 --frame agent --goal-reached-only");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("3 of 3 trajectories reached the goal"));
+  EXPECT_THAT(Slurp(model), HasSubstr(R"("frame":"agent")"));
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 1 --threads 1 --seed 3 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+
+  const fs::path never = dir_ / "never_agent.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " +
+                             never.string() + " --frame body"),
+                     "--frame 'body'");
+  const fs::path stuck = dir_ / "stuck";
+  fs::remove_all(stuck);
+  Dataset d;
+  d.info.truth = {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
+  d.trajectories.resize(2);
+  for (Trajectory& t : d.trajectories) {
+    t.world.goal = Vec2(600, 400);
+    t.states.resize(3);  // at the origin, far from the goal
+  }
+  WriteDataset(d, stuck.string(), false);
+  ExpectOneLineError(Glimpse("train-policy --data " + stuck.string() + " --out " + never.string() +
+                             " --goal-reached-only"),
+                     "no training trajectory reached the goal");
+  EXPECT_FALSE(fs::exists(never));
+}
+
 TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   ExpectOneLineError(Glimpse("rollout --model " + (dir_ / "none.gdp").string()), "none.gdp");
   const fs::path junk = dir_ / "junk.gdp";
