@@ -47,6 +47,19 @@ class CliTest : public ::testing::Test {
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
   static fs::path Data() { return dir_ / "data"; }
+  // A dataset folder (replacing `path`) of `trajectories` that stand at the origin for
+  // `states` states, far from their goal.
+  static void WriteStandingStill(const fs::path& path, int trajectories, int states) {
+    fs::remove_all(path);
+    Dataset d;
+    d.info.truth = {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
+    d.trajectories.resize(trajectories);
+    for (Trajectory& t : d.trajectories) {
+      t.world.goal = Vec2(600, 400);
+      t.states.resize(states);
+    }
+    WriteDataset(d, path.string(), false);
+  }
 
   static CommandResult Glimpse(const std::string& args) {
     const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
@@ -386,15 +399,7 @@ TEST_F(CliTest, TrainPolicyInTheAgentFrameFromGoalReachingTrajectories) {
                              never.string() + " --frame body"),
                      "--frame 'body'");
   const fs::path stuck = dir_ / "stuck";
-  fs::remove_all(stuck);
-  Dataset d;
-  d.info.truth = {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
-  d.trajectories.resize(2);
-  for (Trajectory& t : d.trajectories) {
-    t.world.goal = Vec2(600, 400);
-    t.states.resize(3);  // at the origin, far from the goal
-  }
-  WriteDataset(d, stuck.string(), false);
+  WriteStandingStill(stuck, 2, 3);
   ExpectOneLineError(Glimpse("train-policy --data " + stuck.string() + " --out " + never.string() +
                              " --goal-reached-only"),
                      "no training trajectory reached the goal");
@@ -435,12 +440,7 @@ TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
                              model.string()),
                      "nodata");
   const fs::path empty = dir_ / "empty";
-  fs::remove_all(empty);
-  Dataset d;
-  d.info.truth = {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.0}};
-  d.trajectories.resize(1);
-  d.trajectories[0].states.resize(1);
-  WriteDataset(d, empty.string(), false);
+  WriteStandingStill(empty, 1, 1);
   ExpectOneLineError(Glimpse("train-policy --data " + empty.string() + " --out " + model.string()),
                      "trajectory 0 has 1 states");
   EXPECT_FALSE(fs::exists(model));
