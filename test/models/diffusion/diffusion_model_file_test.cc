@@ -34,6 +34,15 @@ class DiffusionModelFileTest : public ::testing::Test {
   void Put(const std::string& path, const std::string& bytes) const {
     std::ofstream(path, std::ios::binary) << bytes;
   }
+  // The error ReadDiffusionModel gives for `path`, or "(no error)".
+  static std::string ReadError(const std::string& path) {
+    try {
+      ReadDiffusionModel(path);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
   fs::path dir_;
 };
 
@@ -97,13 +106,8 @@ TEST_F(DiffusionModelFileTest, FileWithoutConditioningIsFilmAndUnknownIsRefused)
   EXPECT_EQ(r.unet, SmallDiffusionModel().unet);
 
   Put(Path("other.gdp"), ReplaceInHeader(good, field, R"("conditioning":"attn!",)"));
-  try {
-    ReadDiffusionModel(Path("other.gdp"));
-    ADD_FAILURE() << "no error";
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("other.gdp"));
-    EXPECT_THAT(e.what(), HasSubstr("unet.conditioning = 'attn!'"));
-  }
+  EXPECT_THAT(ReadError(Path("other.gdp")), HasSubstr("other.gdp"));
+  EXPECT_THAT(ReadError(Path("other.gdp")), HasSubstr("unet.conditioning = 'attn!'"));
 }
 
 TEST_F(DiffusionModelFileTest, FrameRoundTripsOldFilesAreWorldAndUnknownIsRefused) {
@@ -120,13 +124,8 @@ TEST_F(DiffusionModelFileTest, FrameRoundTripsOldFilesAreWorldAndUnknownIsRefuse
   EXPECT_EQ(ReadDiffusionModel(Path("old.gdp")).observation, SmallDiffusionModel().observation);
 
   Put(Path("other.gdp"), ReplaceInHeader(good, field, R"("frame":"body",)"));
-  try {
-    ReadDiffusionModel(Path("other.gdp"));
-    ADD_FAILURE() << "no error";
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("other.gdp"));
-    EXPECT_THAT(e.what(), HasSubstr("observation.frame = 'body'"));
-  }
+  EXPECT_THAT(ReadError(Path("other.gdp")), HasSubstr("other.gdp"));
+  EXPECT_THAT(ReadError(Path("other.gdp")), HasSubstr("observation.frame = 'body'"));
 }
 
 TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
@@ -138,33 +137,25 @@ TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
 }
 
 TEST_F(DiffusionModelFileTest, RefusesMissingCorruptCutAndOtherVersions) {
-  auto message = [&](const std::string& path) -> std::string {
-    try {
-      ReadDiffusionModel(path);
-    } catch (const std::runtime_error& e) {
-      return e.what();
-    }
-    return "(no error)";
-  };
-  EXPECT_THAT(message(Path("none.gdp")), HasSubstr("none.gdp: cannot open"));
+  EXPECT_THAT(ReadError(Path("none.gdp")), HasSubstr("none.gdp: cannot open"));
   Put(Path("text.gdp"), "this is not a model at all, just text");
-  EXPECT_THAT(message(Path("text.gdp")), HasSubstr("magic"));
+  EXPECT_THAT(ReadError(Path("text.gdp")), HasSubstr("magic"));
 
   WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
   const std::string good = Bytes(Path("m.gdp"));
   Put(Path("cut.gdp"), good.substr(0, good.size() - 100));
-  EXPECT_THAT(message(Path("cut.gdp")), HasSubstr("cut short"));
+  EXPECT_THAT(ReadError(Path("cut.gdp")), HasSubstr("cut short"));
 
   std::string v2 = good;
   const uint32_t version = 2;
   std::memcpy(v2.data() + 8, &version, sizeof(version));
   Put(Path("v2.gdp"), v2);
-  EXPECT_THAT(message(Path("v2.gdp")), HasSubstr("format version 2"));
+  EXPECT_THAT(ReadError(Path("v2.gdp")), HasSubstr("format version 2"));
 
   std::string bad_header = good;
   bad_header[25] = '#';  // inside the JSON header
   Put(Path("header.gdp"), bad_header);
-  EXPECT_THAT(message(Path("header.gdp")), HasSubstr("header.gdp"));
+  EXPECT_THAT(ReadError(Path("header.gdp")), HasSubstr("header.gdp"));
 }
 
 TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
