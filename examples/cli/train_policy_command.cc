@@ -116,7 +116,6 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                      {"batch_size", o.batch_size},
                                      {"learning_rate", o.learning_rate},
                                      {"seed", o.seed},
-                                     {"frame", args->frame},
                                      {"goal_reached_only", args->goal_reached_only}}
                           .dump();
     auto first_step = std::make_shared<int>(-1);  // a resumed run starts past 0
