@@ -4,7 +4,10 @@
 # then roll it out on 100 new layouts (seed 1000), replanning after every action, with
 # the training observation model
 # and with the three observation models of the paper's modularity table, each next to
-# the reference policy on the same layouts. Prints a Markdown table on stdout.
+# the reference policy on the same layouts. Prints a Markdown table on stdout. Its
+# last column is the yardstick of a policy that does not adapt at all: the reference
+# policy still observing with the training model, against the reference with the new
+# one, on the same layouts.
 #
 #   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS] [TRAIN-POLICY FLAGS...]
 # defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid), the
@@ -27,18 +30,25 @@ if [ ! -e "$model" ]; then
   "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json"
 fi
 
-echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | reference goal / collision / proximity |"
-echo "|---|---|---|---|---|---|---|"
+echo '{"estimate": {"r_obs": 70, "theta_obs": 0.5236, "p_obs": 1}}' >"$work/training_cone.json"
+echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | reference goal / collision / proximity | reference at the training model: Frechet mean |"
+echo "|---|---|---|---|---|---|---|---|"
 for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77"; do
   set -- $setting
   out="$work/rollout_$1_$2.json"
   "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
     --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>/dev/null
-  python3 - "$out" "$1" "$2" "$3" <<'PY'
+  reference="$work/reference_$1_$2"
+  [ -d "$reference" ] || "$glimpse" simulate --r-obs "$1" --theta-obs "$2" --p-obs 1 --trajectories 100 \
+    --seed 1000 --out "$reference" >/dev/null 2>&1
+  "$glimpse" evaluate --data "$reference" --estimate "$work/training_cone.json" --json \
+    >"$work/unadapted_$1_$2.json" 2>/dev/null
+  python3 - "$out" "$1" "$2" "$3" "$work/unadapted_$1_$2.json" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1])); r = j["reference"]
+u = json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]
 print(f"| ({sys.argv[2]}, {sys.argv[3]}) | {sys.argv[4]} | {j['frechet_normalized']['mean']:.2f} +/- "
       f"{j['frechet_normalized']['std']:.2f} | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
-      f"{j['proximity_rate']:.4f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / {r['proximity_rate']:.4f} |")
+      f"{j['proximity_rate']:.4f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / {r['proximity_rate']:.4f} | {u:.2f} |")
 PY
 done
