@@ -53,7 +53,12 @@ struct RolloutSummary {
 struct PolicyComparison {
   double frechet_mean = 0.0, frechet_std = 0.0;  // normalised, population std
   std::vector<double> frechet;                   // per roll-out
+  // The same over the layouts where the reference reached the goal (NaN if none):
+  // where it does not, a learned policy that does ends far from it, and those few
+  // layouts carry the mean.
+  double frechet_mean_reference_reached = 0.0, frechet_std_reference_reached = 0.0;
   RolloutSummary learned, reference;
+  std::vector<TrajectoryMetrics> learned_metrics, reference_metrics;  // per roll-out
   double decisions_per_second = 0.0;             // learned policy, all threads
   // The learned policy's roll-outs, layout i at index i, when keep_trajectories is set.
   // The reference's are `SimulateScenario` with the same seed: same layouts, same draws.

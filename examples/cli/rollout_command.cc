@@ -1,7 +1,9 @@
 // glimpse rollout: drive the agent with a trained diffusion policy on new layouts,
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
+#include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <vector>
 
 #include "examples/cli/cli_common.h"
 #include "inference/policy_rollout.h"
@@ -85,9 +87,18 @@ void AddRolloutCommand(CLI::App& app) {
     };
     if (args->json) {
       nlohmann::json j = rates(c.learned);
+      std::vector<bool> reference_reached;
+      for (const TrajectoryMetrics& m : c.reference_metrics) reference_reached.push_back(m.reached_goal);
       j["frechet_normalized"] = {
-          {"mean", c.frechet_mean}, {"std", c.frechet_std}, {"per_trajectory", c.frechet}};
+          {"mean", c.frechet_mean},
+          {"std", c.frechet_std},
+          {"per_trajectory", c.frechet},
+          {"where_reference_reached_goal",
+           {{"mean", c.frechet_mean_reference_reached},
+            {"std", c.frechet_std_reference_reached},
+            {"trajectories", std::count(reference_reached.begin(), reference_reached.end(), true)}}}};
       j["reference"] = rates(c.reference);
+      j["reference"]["reached_goal"] = reference_reached;
       j["trajectories"] = args->trajectories;
       j["observation"] = scenario.truth;
       j["sampler"] = args->sampler.empty() ? policy.model().policy.sampler : args->sampler;
@@ -104,6 +115,7 @@ void AddRolloutCommand(CLI::App& app) {
     std::printf("%-22s %12s %12s\n", "", "learned", "reference");
     std::printf("%-22s %12.3f %12s\n", "Frechet (normalised)", c.frechet_mean, "");
     std::printf("%-22s %12.3f %12s\n", "  std", c.frechet_std, "");
+    std::printf("%-22s %12.3f %12s\n", "  where ref. reached", c.frechet_mean_reference_reached, "");
     std::printf("%-22s %12.3f %12.3f\n", "goal rate", c.learned.goal_rate, c.reference.goal_rate);
     std::printf("%-22s %12.3f %12.3f\n", "collision rate", c.learned.collision_rate,
                 c.reference.collision_rate);

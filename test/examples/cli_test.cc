@@ -287,7 +287,7 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);
 
   const CommandResult roll = Glimpse("rollout --model " + model.string() +
-                                     " --trajectories 2 --threads 1 --seed 3 --json");
+                                     " --trajectories 2 --threads 1 --seed 1000 --json");
   ASSERT_EQ(roll.status, 0) << roll.err;
   const auto k = nlohmann::json::parse(roll.out);
   for (const char* field : {"goal_rate", "collision_rate", "proximity_rate"}) {
@@ -296,8 +296,9 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
       EXPECT_LE(rates[field].get<double>(), 1.0) << field;
     }
   }
-  // The reference policy reaches the goal on at least one of these two layouts.
-  EXPECT_GT(k["reference"]["goal_rate"].get<double>(), 0.0);
+  // With seed 1000 the reference reaches the goal on the first layout and not on the
+  // second (it ends 28 short), so the split below has one roll-out on each side.
+  EXPECT_EQ(k["reference"]["goal_rate"].get<double>(), 0.5);
   EXPECT_EQ(k["frechet_normalized"]["per_trajectory"].size(), 2u);
   EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
   EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
@@ -306,7 +307,7 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const fs::path out = dir_ / "rollouts";
   fs::remove_all(out);
   const std::string two_threads = "rollout --model " + model.string() +
-                                  " --trajectories 2 --threads 2 --seed 3 --json --out " +
+                                  " --trajectories 2 --threads 2 --seed 1000 --json --out " +
                                   out.string();
   const CommandResult two = Glimpse(two_threads);
   ASSERT_EQ(two.status, 0) << two.err;
@@ -320,11 +321,11 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const Dataset learned = ReadDataset(out.string());
   ASSERT_EQ(learned.trajectories.size(), 2u);
   EXPECT_EQ(learned.info.policy, "diffusion");
-  EXPECT_EQ(learned.info.seed, 3u);
+  EXPECT_EQ(learned.info.seed, 1000u);
   Scenario scenario = MakeScenario("paper-policy");
   scenario.trajectories = 2;
   SimulationOptions options;
-  options.seed = 3;
+  options.seed = 1000;
   const Dataset reference = SimulateScenario(scenario, PaperAgentModel(), options);
   for (size_t i = 0; i < 2; ++i) {
     const Trajectory& l = learned.trajectories[i];
@@ -338,6 +339,22 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
     EXPECT_NEAR(NormalizedFrechet(pl, pr, l.world.start.position, l.world.goal),
                 k["frechet_normalized"]["per_trajectory"][i].get<double>(), 1e-9);
   }
+  // The split by the reference's success is over exactly the layouts where the
+  // simulated reference ends at the goal.
+  double sum = 0.0;
+  int reached = 0;
+  for (size_t i = 0; i < 2; ++i) {
+    const Trajectory& r = reference.trajectories[i];
+    const bool at_goal = r.world.GoalReached(r.states.back().position);
+    EXPECT_EQ(k["reference"]["reached_goal"][i].get<bool>(), at_goal);
+    if (!at_goal) continue;
+    sum += k["frechet_normalized"]["per_trajectory"][i].get<double>();
+    ++reached;
+  }
+  const auto& split = k["frechet_normalized"]["where_reference_reached_goal"];
+  EXPECT_EQ(split["trajectories"].get<int>(), reached);
+  EXPECT_NEAR(split["mean"].get<double>(), sum / reached, 1e-12);
+  EXPECT_NEAR(reached / 2.0, k["reference"]["goal_rate"].get<double>(), 1e-12);
   // An existing folder is never replaced without --force, and is left as it was.
   const std::string written = Slurp(out / "trajectories.csv");
   ExpectOneLineError(Glimpse(two_threads), "already exists");
