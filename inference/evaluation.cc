@@ -1,11 +1,12 @@
 #include "inference/evaluation.h"
 
 #include <atomic>
-#include <cmath>
 #include <mutex>
 #include <stdexcept>
+#include <tuple>
 
 #include "inference/frechet_distance.h"
+#include "inference/mean_and_std.h"
 #include "inference/parallel.h"
 #include "inference/random_stream.h"
 #include "inference/simulator.h"
@@ -51,12 +52,7 @@ EvaluationResult EvaluateEstimate(const Dataset& data, const AgentModel& model,
       options.progress(n, data.trajectories.size());
     }
   });
-  double sum = 0.0;
-  for (double f : result.per_trajectory) sum += f;
-  result.mean = sum / result.per_trajectory.size();
-  double ss = 0.0;
-  for (double f : result.per_trajectory) ss += (f - result.mean) * (f - result.mean);
-  result.std = std::sqrt(ss / result.per_trajectory.size());
+  std::tie(result.mean, result.std) = MeanAndStd(result.per_trajectory);
   return result;
 }
 

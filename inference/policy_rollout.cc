@@ -6,9 +6,9 @@
 #include <mutex>
 #include <stdexcept>
 #include <tuple>
-#include <utility>
 
 #include "inference/frechet_distance.h"
+#include "inference/mean_and_std.h"
 #include "inference/parallel.h"
 #include "inference/random_stream.h"
 #include "inference/simulator.h"
@@ -23,23 +23,6 @@ void FillNormals(const RandomStream& stream, uint32_t trajectory, uint32_t decis
     const auto z = stream.Normals(trajectory, decision, static_cast<uint32_t>(i / 4));
     for (size_t j = 0; j < 4 && i + j < out.size(); ++j) out[i + j] = static_cast<float>(z[j]);
   }
-}
-
-// Population mean and standard deviation of values[i] where keep(i); NaN if none.
-template <typename Keep>
-std::pair<double, double> MeanAndStd(const std::vector<double>& values, Keep keep) {
-  double sum = 0.0, squares = 0.0;
-  size_t n = 0;
-  for (size_t i = 0; i < values.size(); ++i) {
-    if (!keep(i)) continue;
-    sum += values[i];
-    ++n;
-  }
-  if (n == 0) return {std::nan(""), std::nan("")};
-  const double mean = sum / n;
-  for (size_t i = 0; i < values.size(); ++i)
-    if (keep(i)) squares += (values[i] - mean) * (values[i] - mean);
-  return {mean, std::sqrt(squares / n)};
 }
 
 }  // namespace
@@ -127,10 +110,9 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   const TrajectorySpec spec{scenario.h, scenario.max_steps, scenario.noise};
   const size_t n = static_cast<size_t>(options.trajectories);
 
+  std::vector<TrajectoryMetrics> learned(n);
   PolicyComparison out;
-  std::vector<TrajectoryMetrics>& learned = out.learned_metrics;
   std::vector<TrajectoryMetrics>& ref = out.reference_metrics;
-  learned.resize(n);
   ref.resize(n);
   out.frechet.resize(n);
   if (options.keep_trajectories) out.learned_trajectories.resize(n);
@@ -178,7 +160,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   };
   out.learned = summarise(learned);
   out.reference = summarise(ref);
-  std::tie(out.frechet_mean, out.frechet_std) = MeanAndStd(out.frechet, [](size_t) { return true; });
+  std::tie(out.frechet_mean, out.frechet_std) = MeanAndStd(out.frechet);
   std::tie(out.frechet_mean_reference_reached, out.frechet_std_reference_reached) =
       MeanAndStd(out.frechet, [&](size_t i) { return ref[i].reached_goal; });
   return out;

@@ -1,6 +1,5 @@
 // glimpse rollout: drive the agent with a trained diffusion policy on new layouts,
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
-#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <vector>
@@ -88,7 +87,11 @@ void AddRolloutCommand(CLI::App& app) {
     if (args->json) {
       nlohmann::json j = rates(c.learned);
       std::vector<bool> reference_reached;
-      for (const TrajectoryMetrics& m : c.reference_metrics) reference_reached.push_back(m.reached_goal);
+      int reached = 0;
+      for (const TrajectoryMetrics& m : c.reference_metrics) {
+        reference_reached.push_back(m.reached_goal);
+        reached += m.reached_goal;
+      }
       j["frechet_normalized"] = {
           {"mean", c.frechet_mean},
           {"std", c.frechet_std},
@@ -96,7 +99,7 @@ void AddRolloutCommand(CLI::App& app) {
           {"where_reference_reached_goal",
            {{"mean", c.frechet_mean_reference_reached},
             {"std", c.frechet_std_reference_reached},
-            {"trajectories", std::count(reference_reached.begin(), reference_reached.end(), true)}}}};
+            {"trajectories", reached}}}};
       j["reference"] = rates(c.reference);
       j["reference"]["reached_goal"] = reference_reached;
       j["trajectories"] = args->trajectories;

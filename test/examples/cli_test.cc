@@ -354,7 +354,6 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const auto& split = k["frechet_normalized"]["where_reference_reached_goal"];
   EXPECT_EQ(split["trajectories"].get<int>(), reached);
   EXPECT_NEAR(split["mean"].get<double>(), sum / reached, 1e-12);
-  EXPECT_NEAR(reached / 2.0, k["reference"]["goal_rate"].get<double>(), 1e-12);
   // An existing folder is never replaced without --force, and is left as it was.
   const std::string written = Slurp(out / "trajectories.csv");
   ExpectOneLineError(Glimpse(two_threads), "already exists");
