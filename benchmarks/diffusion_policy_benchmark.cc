@@ -9,9 +9,11 @@
 //   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
 //   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
-//   BM_TrainingStep      one AdamW step of LibTorch at batch 256 (threads as given by
-//                        --threads, default 2: the training default on this machine;
-//                        and /cross_attention)
+//   BM_TrainingStep      one AdamW step of LibTorch at batch 256, /threads/heap: 1 or 2
+//                        threads (2: the training default on this machine); heap 0 with
+//                        glibc's default allocator settings, 1 with the trainer's
+//                        KeepFreedMemoryForReuse (heap_reuse.h). That call cannot be
+//                        undone, so every heap-0 variant is registered, and runs, first.
 // The weights are random: the cost does not depend on their values.
 //
 //   build/benchmarks/diffusion_policy_benchmark --benchmark_repetitions=5
@@ -22,6 +24,7 @@
 #include <random>
 
 #include "models/diffusion/diffusion_policy.h"
+#include "models/diffusion/torch/heap_reuse.h"
 #include "models/diffusion/torch/unet_module.h"
 
 namespace glimpse {
@@ -123,6 +126,7 @@ BENCHMARK(BM_TorchForwardPass)->Unit(benchmark::kMicrosecond);
 
 void BM_TrainingStep(benchmark::State& state, const DiffusionModel& (*model)()) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
+  if (state.range(1) == 1 && !KeepFreedMemoryForReuse()) state.SkipWithError("mallopt refused");
   UnetModule net(model().unet);
   torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(1e-4));
   const torch::Tensor x = torch::randn({256, 16, 3}), cond = torch::randn({256, Model().unet.cond_dim});
@@ -134,16 +138,16 @@ void BM_TrainingStep(benchmark::State& state, const DiffusionModel& (*model)()) 
     optimizer.step();
   }
 }
-BENCHMARK_CAPTURE(BM_TrainingStep, film, &Model)
-    ->Arg(1)
-    ->Arg(2)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(BM_TrainingStep, cross_attention, &CrossAttentionModel)
-    ->Arg(1)
-    ->Arg(2)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+void DefaultHeap(benchmark::internal::Benchmark* b) {
+  b->Args({1, 0})->Args({2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+void KeptHeap(benchmark::internal::Benchmark* b) {
+  b->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+BENCHMARK_CAPTURE(BM_TrainingStep, film, &Model)->Apply(DefaultHeap);
+BENCHMARK_CAPTURE(BM_TrainingStep, cross_attention, &CrossAttentionModel)->Apply(DefaultHeap);
+BENCHMARK_CAPTURE(BM_TrainingStep, film, &Model)->Apply(KeptHeap);
+BENCHMARK_CAPTURE(BM_TrainingStep, cross_attention, &CrossAttentionModel)->Apply(KeptHeap);
 
 }  // namespace
 }  // namespace glimpse

@@ -12,6 +12,7 @@
 
 #include "inference/random_stream.h"
 #include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/torch/heap_reuse.h"
 #include "models/diffusion/torch/unet_module.h"
 
 namespace glimpse {
@@ -118,6 +119,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
                                 "; the network has " + std::to_string(o.unet.horizon));
   torch::set_num_threads(o.threads > 0 ? o.threads
                                        : static_cast<int>(std::thread::hardware_concurrency()));
+  if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change
   UnetConfig config = o.unet;
   config.cond_dim = training.cond_dim;
   // One memory token per observation frame unless the caller chose another split.
