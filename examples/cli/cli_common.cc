@@ -193,4 +193,12 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
   return params;
 }
 
+void RequireDynamics(const Dataset& data, const AgentModel& model, const std::string& dir) {
+  const std::string expected = model.dynamics->name();
+  if (data.info.dynamics != expected)
+    throw std::invalid_argument(dir + "/meta.json: field 'dynamics' is '" + data.info.dynamics +
+                                "'; the likelihood recovers actions through '" + expected +
+                                "' dynamics and cannot score it");
+}
+
 }  // namespace glimpse::cli

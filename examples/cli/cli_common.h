@@ -42,4 +42,9 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
                                                const std::vector<std::string>& names,
                                                const std::map<std::string, double>& truth);
 
+// Throws naming DIR/meta.json's field 'dynamics' unless the dataset moved with the
+// model's dynamics: the likelihood recovers each action through them, so states driven
+// otherwise (the learned policy's displacements) cannot be scored.
+void RequireDynamics(const Dataset& data, const AgentModel& model, const std::string& dir);
+
 }  // namespace glimpse::cli

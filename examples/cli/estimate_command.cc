@@ -42,6 +42,8 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->callback([args]() {
     if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
     auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
+    const AgentModel model = PaperAgentModel();
+    RequireDynamics(*data, model, args->data);
     FitOptions options;
     options.estimator = args->estimator;
     options.parameters = SplitList(args->params);
@@ -58,7 +60,7 @@ void AddEstimateCommand(CLI::App& app) {
     options.bootstrap_options.replicates = args->bootstrap;
     options.bootstrap_options.seed = args->bootstrap_seed;
     MakeEstimator(options.estimator);  // unknown names fail before the engine is built
-    const FitResult fit = FitObservationModel(data, PaperAgentModel(), options);
+    const FitResult fit = FitObservationModel(data, model, options);
     const nlohmann::json j = FitToJson(fit, data->trajectories.size());
     if (!args->out.empty()) WriteFileAtomically(args->out, j.dump(2) + "\n", args->force);
     if (args->json) {

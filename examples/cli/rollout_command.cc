@@ -75,6 +75,8 @@ void AddRolloutCommand(CLI::App& app) {
       rollouts.info.h = scenario.h;
       rollouts.info.max_steps = scenario.max_steps;
       rollouts.info.policy = "diffusion";
+      // The states follow the planned displacements, not unicycle controls.
+      rollouts.info.dynamics = "displacement";
       rollouts.info.truth = scenario.truth;
       rollouts.trajectories = c.learned_trajectories;
       WriteDataset(rollouts, args->out, args->force);

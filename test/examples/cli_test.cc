@@ -321,6 +321,10 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const Dataset learned = ReadDataset(out.string());
   ASSERT_EQ(learned.trajectories.size(), 2u);
   EXPECT_EQ(learned.info.policy, "diffusion");
+  EXPECT_EQ(learned.info.dynamics, "displacement");
+  // The likelihood cannot score states the unicycle did not produce: estimate refuses.
+  ExpectOneLineError(Glimpse("estimate --data " + out.string() + " --params r_obs"),
+                     "meta.json: field 'dynamics' is 'displacement'");
   EXPECT_EQ(learned.info.seed, 1000u);
   Scenario scenario = MakeScenario("paper-policy");
   scenario.trajectories = 2;
