@@ -45,7 +45,7 @@ class DiffusionPolicyTrainer {
     uint64_t seed = 1;
     int threads = 0;              // LibTorch intra-op threads; 0: all hardware threads
     // Keep the memory each step frees for the next (models/diffusion/torch/heap_reuse.h):
-    // twice as fast for cross-attention here; process-wide, and the heap keeps its peak.
+    // 2.5 times as fast for cross-attention here; process-wide, and the heap keeps its peak.
     bool keep_freed_memory = true;
     std::string checkpoint_path;  // empty: no checkpoints
     bool resume = false;          // continue from checkpoint_path

@@ -6,8 +6,9 @@
 // back to the kernel once more than 128 KB is free there. A training step allocates and
 // frees hundreds of MB of activations and gradients, so every step faults all of those
 // pages in again. Measured on this project's 2-core machine, cross-attention training
-// of the default network ran at 1.8 s a step with all but no user time; with this call,
-// 0.85 s (see BM_TrainingStep in benchmarks/diffusion_policy_benchmark.cc).
+// of the default network ran at 1.8 s a step, nearly all of it in the kernel; with the
+// same two thresholds raised, 0.85 to 0.9 s (and BM_TrainingStep in
+// benchmarks/diffusion_policy_benchmark.cc measures both heaps).
 //
 // The cost: the heap keeps its peak size (one step's working set) until the process
 // ends. It is process-wide and cannot be undone, which is why training calls it (the
@@ -16,8 +17,8 @@
 
 namespace glimpse {
 
-// Raises glibc's mmap and trim thresholds to 1 GiB. Returns false (and changes
-// nothing more) if the C library refuses.
+// Raises glibc's mmap and trim thresholds to 1 GiB. Returns false if the C library
+// refuses either.
 bool KeepFreedMemoryForReuse();
 
 }  // namespace glimpse
