@@ -70,6 +70,12 @@ size_t StepCache::memory_bytes() const {
 StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
                          const ActionNoise& scoring, std::span<const double> lower,
                          std::span<const double> upper, const StepCacheOptions& options) {
+  // Every action below is recovered through model.dynamics: states that moved otherwise
+  // (a learned policy's displacements) would be scored as controls they never were.
+  if (data.info.dynamics != model.dynamics->name())
+    throw std::invalid_argument("dataset field 'dynamics' is '" + data.info.dynamics +
+                                "'; the model recovers actions through '" +
+                                model.dynamics->name() + "' dynamics and cannot score it");
   std::string why;
   if (!scoring.IsValidForScoring(model.dynamics->action_dim(), &why))
     throw std::invalid_argument("scoring noise: " + why);

@@ -63,7 +63,8 @@ struct StepCacheOptions {
 };
 
 // Throws std::invalid_argument naming the trajectory and step on a non-finite state or
-// recovered action, or on a scoring noise that is not a proper density.
+// recovered action, on a scoring noise that is not a proper density, or when the
+// dataset's recorded dynamics are not the model's.
 StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
                          const ActionNoise& scoring, std::span<const double> lower,
                          std::span<const double> upper, const StepCacheOptions& options);

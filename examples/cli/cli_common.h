@@ -43,8 +43,8 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
                                                const std::map<std::string, double>& truth);
 
 // Throws naming DIR/meta.json's field 'dynamics' unless the dataset moved with the
-// model's dynamics: the likelihood recovers each action through them, so states driven
-// otherwise (the learned policy's displacements) cannot be scored.
+// model's dynamics. The engine refuses such data too (BuildStepCache), but without the
+// file's name and only after the estimator was set up: this fails first and says where.
 void RequireDynamics(const Dataset& data, const AgentModel& model, const std::string& dir);
 
 }  // namespace glimpse::cli

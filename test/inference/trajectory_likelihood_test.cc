@@ -380,6 +380,13 @@ TEST(TrajectoryLikelihoodTest, NonFiniteStateIsReportedWithItsLocation) {
               HasSubstr("trajectory 1 step 0: non-finite"));
 }
 
+TEST(TrajectoryLikelihoodTest, DataThatMovedWithOtherDynamicsIsRefused) {
+  Dataset data = *NoiseFreeData();
+  data.info.dynamics = "displacement";  // what rollout --out records
+  EXPECT_THAT(ConstructionError(std::make_shared<const Dataset>(data), Options()),
+              HasSubstr("field 'dynamics' is 'displacement'"));
+}
+
 // ---------------------------------------------------------------------------------
 // (f) Bookkeeping.
 
