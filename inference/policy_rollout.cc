@@ -1,5 +1,6 @@
 #include "inference/policy_rollout.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -115,6 +116,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   std::vector<TrajectoryMetrics>& ref = out.reference_metrics;
   ref.resize(n);
   out.frechet.resize(n);
+  out.frechet_floor_at_goal.resize(n);
   if (options.keep_trajectories) out.learned_trajectories.resize(n);
   std::atomic<size_t> done{0}, decisions{0};
   std::mutex progress_mutex;
@@ -133,6 +135,9 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
     for (const AgentState& x : a) pa.push_back(x.position);
     for (const AgentState& x : b) pb.push_back(x.position);
     out.frechet[i] = NormalizedFrechet(pa, pb, world.start.position, world.goal);
+    const double short_by = (pb.back() - world.goal).norm() - world.goal_tolerance;
+    out.frechet_floor_at_goal[i] =
+        std::max(0.0, short_by) * 100.0 / (world.goal - world.start.position).norm();
     learned[i] = MeasureTrajectory(world, a, scenario.h, options);
     ref[i] = MeasureTrajectory(world, b, scenario.h, options);
     if (options.keep_trajectories) out.learned_trajectories[i] = Trajectory{world, a};
@@ -161,6 +166,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   out.learned = summarise(learned);
   out.reference = summarise(ref);
   std::tie(out.frechet_mean, out.frechet_std) = MeanAndStd(out.frechet);
+  out.frechet_floor_at_goal_mean = MeanAndStd(out.frechet_floor_at_goal).first;
   std::tie(out.frechet_mean_reference_reached, out.frechet_std_reference_reached) =
       MeanAndStd(out.frechet, [&](size_t i) { return ref[i].reached_goal; });
   return out;

@@ -57,6 +57,13 @@ struct PolicyComparison {
   // where it does not, a learned policy that does ends far from it, and those few
   // layouts carry the mean.
   double frechet_mean_reference_reached = 0.0, frechet_std_reference_reached = 0.0;
+  // The least normalised Frechet distance any roll-out that reaches the goal can have
+  // on each layout: the discrete Frechet distance couples the two last points, and one
+  // within goal_tolerance of the goal is at least |reference end - goal| - goal_tolerance
+  // from the reference's end (0 where the reference reached the goal). Its mean is the
+  // floor under frechet_mean for a policy that reaches the goal everywhere.
+  std::vector<double> frechet_floor_at_goal;  // per roll-out
+  double frechet_floor_at_goal_mean = 0.0;
   RolloutSummary learned, reference;
   std::vector<TrajectoryMetrics> reference_metrics;  // per roll-out
   double decisions_per_second = 0.0;             // learned policy, all threads

@@ -86,14 +86,14 @@ void AddRolloutCommand(CLI::App& app) {
                             {"collision_rate", s.collision_rate},
                             {"proximity_rate", s.proximity_rate}};
     };
+    std::vector<bool> reference_reached;
+    int reached = 0;
+    for (const TrajectoryMetrics& m : c.reference_metrics) {
+      reference_reached.push_back(m.reached_goal);
+      reached += m.reached_goal;
+    }
     if (args->json) {
       nlohmann::json j = rates(c.learned);
-      std::vector<bool> reference_reached;
-      int reached = 0;
-      for (const TrajectoryMetrics& m : c.reference_metrics) {
-        reference_reached.push_back(m.reached_goal);
-        reached += m.reached_goal;
-      }
       j["frechet_normalized"] = {
           {"mean", c.frechet_mean},
           {"std", c.frechet_std},
@@ -101,7 +101,9 @@ void AddRolloutCommand(CLI::App& app) {
           {"where_reference_reached_goal",
            {{"mean", c.frechet_mean_reference_reached},
             {"std", c.frechet_std_reference_reached},
-            {"trajectories", reached}}}};
+            {"trajectories", reached}}},
+          {"floor_reaching_goal",
+           {{"mean", c.frechet_floor_at_goal_mean}, {"per_trajectory", c.frechet_floor_at_goal}}}};
       j["reference"] = rates(c.reference);
       j["reference"]["reached_goal"] = reference_reached;
       j["trajectories"] = args->trajectories;
@@ -117,14 +119,16 @@ void AddRolloutCommand(CLI::App& app) {
     std::printf("%d roll-outs on %s (r_obs %.4g, theta_obs %.4g, p_obs %.4g)\n",
                 args->trajectories, args->scenario.c_str(), scenario.truth["r_obs"],
                 scenario.truth["theta_obs"], scenario.truth["p_obs"]);
-    std::printf("%-22s %12s %12s\n", "", "learned", "reference");
-    std::printf("%-22s %12.3f %12s\n", "Frechet (normalised)", c.frechet_mean, "");
-    std::printf("%-22s %12.3f %12s\n", "  std", c.frechet_std, "");
-    std::printf("%-22s %12.3f %12s\n", "  where ref. reached", c.frechet_mean_reference_reached, "");
-    std::printf("%-22s %12.3f %12.3f\n", "goal rate", c.learned.goal_rate, c.reference.goal_rate);
-    std::printf("%-22s %12.3f %12.3f\n", "collision rate", c.learned.collision_rate,
+    std::printf("%-26s %12s %12s\n", "", "learned", "reference");
+    std::printf("%-26s %12.3f %12s\n", "Frechet (normalised)", c.frechet_mean, "");
+    std::printf("%-26s %12.3f %12s\n", "  std", c.frechet_std, "");
+    const std::string split = "  where ref. reached (" + std::to_string(reached) + ")";
+    std::printf("%-26s %12.3f %12s\n", split.c_str(), c.frechet_mean_reference_reached, "");
+    std::printf("%-26s %12.3f %12s\n", "  floor at the goal", c.frechet_floor_at_goal_mean, "");
+    std::printf("%-26s %12.3f %12.3f\n", "goal rate", c.learned.goal_rate, c.reference.goal_rate);
+    std::printf("%-26s %12.3f %12.3f\n", "collision rate", c.learned.collision_rate,
                 c.reference.collision_rate);
-    std::printf("%-22s %12.4f %12.4f\n", "proximity rate", c.learned.proximity_rate,
+    std::printf("%-26s %12.4f %12.4f\n", "proximity rate", c.learned.proximity_rate,
                 c.reference.proximity_rate);
   });
 }

@@ -358,6 +358,26 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const auto& split = k["frechet_normalized"]["where_reference_reached_goal"];
   EXPECT_EQ(split["trajectories"].get<int>(), reached);
   EXPECT_NEAR(split["mean"].get<double>(), sum / reached, 1e-12);
+  // The floor under a roll-out that reaches the goal: 0 where the reference did; on the
+  // second layout (28 short of the goal, 13 beyond its tolerance of 15, of a 583-unit
+  // start-goal line) about 2.2, and a path that follows the reference and then steps to
+  // the edge of the goal's disc attains it.
+  const auto& floor = k["frechet_normalized"]["floor_reaching_goal"];
+  ASSERT_EQ(floor["per_trajectory"].size(), 2u);
+  EXPECT_EQ(floor["per_trajectory"][0].get<double>(), 0.0);
+  EXPECT_NEAR(floor["per_trajectory"][1].get<double>(), 2.2, 0.2);
+  EXPECT_NEAR(floor["mean"].get<double>(), floor["per_trajectory"][1].get<double>() / 2, 1e-12);
+  {
+    const Trajectory& r = reference.trajectories[1];
+    std::vector<Vec2> pr, reaching;
+    for (const AgentState& x : r.states) pr.push_back(x.position);
+    reaching = pr;
+    const Vec2 away = (pr.back() - r.world.goal).normalized();
+    reaching.push_back(r.world.goal + r.world.goal_tolerance * away);
+    ASSERT_TRUE(r.world.GoalReached(reaching.back()));
+    EXPECT_NEAR(NormalizedFrechet(reaching, pr, r.world.start.position, r.world.goal),
+                floor["per_trajectory"][1].get<double>(), 1e-9);
+  }
   // An existing folder is never replaced without --force, and is left as it was.
   const std::string written = Slurp(out / "trajectories.csv");
   ExpectOneLineError(Glimpse(two_threads), "already exists");
