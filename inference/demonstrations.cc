@@ -24,6 +24,12 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
   const ObservationEncoderConfig& enc = options.observation;
   const int f = enc.frame_dim(), n = enc.observation_steps, s = options.action_stride;
   const int h = options.horizon;
+  if (options.expert_labels &&
+      (data.info.policy != model.policy->name() || data.info.dynamics != model.dynamics->name()))
+    throw std::invalid_argument("expert labels come from the " + model.policy->name() +
+                                " policy, but the dataset's policy is '" + data.info.policy +
+                                "' and its dynamics '" + data.info.dynamics + "'");
+  const TrajectorySpec noise_free{data.info.h, 0, ActionNoise{}};
 
   // Each trajectory's samples are built independently, then concatenated in id order.
   std::vector<Demonstrations> parts(ids.size());
@@ -53,9 +59,20 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
                     std::span<float>(part.conditions).subspan(part.conditions.size() - f));
       }
       const size_t first = part.actions.size();
+      // The states the labels are read from, and the index of `now` among them.
+      std::span<const AgentState> after(tr.states);
+      int start = t;
+      std::vector<AgentState> continued;
+      if (options.expert_labels) {
+        continued = ContinueTrajectory(tr.world, model, *detection, noise_free, data.info.seed,
+                                       id, now, t, std::min(h * s, data.info.max_steps - t));
+        after = continued;
+        start = 0;
+      }
+      const int last = static_cast<int>(after.size()) - 1;
       for (int k = 0; k < h; ++k) {
-        const AgentState& from = tr.states[std::min(t + k * s, steps)];
-        const AgentState& to = tr.states[std::min(t + (k + 1) * s, steps)];
+        const AgentState& from = after[std::min(start + k * s, last)];
+        const AgentState& to = after[std::min(start + (k + 1) * s, last)];
         part.actions.push_back(static_cast<float>(to.position.x() - from.position.x()));
         part.actions.push_back(static_cast<float>(to.position.y() - from.position.y()));
         part.actions.push_back(static_cast<float>(WrapAngle(to.psi - from.psi)));

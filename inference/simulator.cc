@@ -27,25 +27,24 @@ void NoticeObstacles(const World& world, const DetectionFunction& detection,
   }
 }
 
-std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel& model,
-                                           std::span<const double> params,
+std::vector<AgentState> ContinueTrajectory(const World& world, const AgentModel& model,
+                                           const DetectionFunction& detection,
                                            const TrajectorySpec& spec, uint64_t seed,
-                                           uint32_t trajectory) {
-  const auto detection = model.observation->Bind(params);
+                                           uint32_t trajectory, const AgentState& from,
+                                           int t0, int steps) {
   const RandomStream detection_draws(seed, RandomStream::Purpose::kDetection);
   const RandomStream noise_draws(seed, RandomStream::Purpose::kActionNoise);
   const int dim = model.dynamics->action_dim();
   const bool noisy = !spec.noise.IsNoiseFree();
 
-  std::vector<AgentState> states{world.start};
+  std::vector<AgentState> states{from};
   std::vector<DetectedObstacle> noticed;
   PolicyContext context{world.goal, 0.0};
-  for (int t = 0; t < spec.max_steps; ++t) {
+  for (int t = t0; t < t0 + steps; ++t) {
     const AgentState& x = states.back();
-    if (t > 0 && world.GoalReached(x.position)) break;
+    if (t > t0 && world.GoalReached(x.position)) break;
     context.time = t * spec.h;
-    NoticeObstacles(world, *detection, detection_draws, trajectory, t, context.time, x,
-                    noticed);
+    NoticeObstacles(world, detection, detection_draws, trajectory, t, context.time, x, noticed);
     Action u = model.policy->Act(x, context, noticed);
     if (noisy) {
       const auto a = noise_draws.Uniforms(trajectory, t, 0);
@@ -56,6 +55,15 @@ std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel&
     states.push_back(model.dynamics->Step(x, u, spec.h));
   }
   return states;
+}
+
+std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel& model,
+                                           std::span<const double> params,
+                                           const TrajectorySpec& spec, uint64_t seed,
+                                           uint32_t trajectory) {
+  const auto detection = model.observation->Bind(params);
+  return ContinueTrajectory(world, model, *detection, spec, seed, trajectory, world.start, 0,
+                            spec.max_steps);
 }
 
 World DrawLayout(const Scenario& scenario, uint64_t seed, uint32_t index) {

@@ -52,6 +52,18 @@ std::vector<AgentState> SimulateTrajectory(const World& world, const AgentModel&
                                            const TrajectorySpec& spec, uint64_t seed,
                                            uint32_t trajectory);
 
+// The same agent carried on from `from` at step t0, for at most `steps` steps (fewer if
+// it reaches the goal), drawing detections and noise for steps t0, t0 + 1, ... as
+// SimulateTrajectory does: the states from `from` on. SimulateTrajectory is
+// ContinueTrajectory from world.start at step 0 for spec.max_steps steps. Relabelling
+// noisy demonstrations with what the noise-free agent would have done from each of
+// their states (demonstrations.h) is ContinueTrajectory with a noise-free spec.
+std::vector<AgentState> ContinueTrajectory(const World& world, const AgentModel& model,
+                                           const DetectionFunction& detection,
+                                           const TrajectorySpec& spec, uint64_t seed,
+                                           uint32_t trajectory, const AgentState& from,
+                                           int t0, int steps);
+
 // The obstacle layout of trajectory `index`: the scenario's world with num_obstacles
 // static discs uniform on obstacle_region.
 World DrawLayout(const Scenario& scenario, uint64_t seed, uint32_t index);

@@ -23,6 +23,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     double learning_rate = 5e-4, validation_fraction = 0.05;
     uint64_t seed = 1;
     bool resume = false, force = false, json = false, goal_reached_only = false;
+    bool expert_labels = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -57,6 +58,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
   cmd->add_flag("--goal-reached-only", args->goal_reached_only,
                 "learn only from trajectories that reached the goal (after the split)");
+  cmd->add_flag("--expert-labels", args->expert_labels,
+                "label every sample with the noise-free reference policy's moves from its "
+                "state (DART: for data simulated with --sigma-v/--sigma-omega)");
   cmd->add_option("--checkpoint", args->checkpoint, "checkpoint file (default OUT.ckpt)");
   cmd->add_flag("--resume", args->resume, "continue from the checkpoint");
   cmd->add_flag("--force", args->force, "replace an existing model file and checkpoint");
@@ -72,6 +76,11 @@ void AddTrainPolicyCommand(CLI::App& app) {
     const Dataset data = ReadDataset(args->data);
     if (data.num_steps() == 0)
       throw std::invalid_argument(args->data + ": the dataset has no recorded steps");
+    const AgentModel reference = PaperAgentModel();
+    if (args->expert_labels && data.info.policy != reference.policy->name())
+      throw std::invalid_argument(args->data + "/meta.json: field 'policy' is '" +
+                                  data.info.policy + "'; --expert-labels relabels data the " +
+                                  reference.policy->name() + " policy generated");
 
     DiffusionPolicyTrainer::Options o;
     o.steps = args->steps;
@@ -116,7 +125,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                      {"batch_size", o.batch_size},
                                      {"learning_rate", o.learning_rate},
                                      {"seed", o.seed},
-                                     {"goal_reached_only", args->goal_reached_only}}
+                                     {"goal_reached_only", args->goal_reached_only},
+                                     {"expert_labels", args->expert_labels}}
                           .dump();
     auto first_step = std::make_shared<int>(-1);  // a resumed run starts past 0
     o.progress = [first_step](int step, int total, double loss, double val, double elapsed) {
@@ -146,10 +156,10 @@ void AddTrainPolicyCommand(CLI::App& app) {
     d.action_stride = args->stride;
     d.horizon = args->horizon;
     d.frame_step = args->frame_step;
-    const Demonstrations training = BuildDemonstrations(data, PaperAgentModel(), d, train_ids);
-    const Demonstrations validation = val_ids.empty()
-                                          ? Demonstrations{}
-                                          : BuildDemonstrations(data, PaperAgentModel(), d, val_ids);
+    d.expert_labels = args->expert_labels;
+    const Demonstrations training = BuildDemonstrations(data, reference, d, train_ids);
+    const Demonstrations validation =
+        val_ids.empty() ? Demonstrations{} : BuildDemonstrations(data, reference, d, val_ids);
     std::fprintf(stderr, "train-policy: %zu training samples from %zu trajectories, %zu validation from %zu\n",
                  training.size(), train_ids.size(), validation.size(), val_ids.size());
     DiffusionPolicyTrainer::Summary summary;

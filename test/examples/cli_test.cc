@@ -325,6 +325,11 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   // The likelihood cannot score states the unicycle did not produce: estimate refuses.
   ExpectOneLineError(Glimpse("estimate --data " + out.string() + " --params r_obs"),
                      "meta.json: field 'dynamics' is 'displacement'");
+  // Nor can the reference's noise-free moves relabel them: they are not its data.
+  ExpectOneLineError(Glimpse("train-policy --data " + out.string() + " --out " +
+                             (dir_ / "relabelled.gdp").string() + " --expert-labels"),
+                     "meta.json: field 'policy' is 'diffusion'");
+  EXPECT_FALSE(fs::exists(dir_ / "relabelled.gdp"));
   EXPECT_EQ(learned.info.seed, 1000u);
   Scenario scenario = MakeScenario("paper-policy");
   scenario.trajectories = 2;

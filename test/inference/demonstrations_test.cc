@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "inference/simulator.h"
@@ -133,6 +134,63 @@ TEST(DemonstrationsTest, SimulatedDatasetReproducesTheSimulatorsDetections) {
     total += noticed.size();
   }
   EXPECT_GT(total, 0u);  // the check saw some detections
+}
+
+// Relabelling with the noise-free agent: on noise-free data it changes nothing, even
+// with random detections (the same draws) and trajectories cut at the step limit.
+TEST(DemonstrationsTest, ExpertLabelsOfNoiseFreeDataAreTheRecordedOnes) {
+  const Dataset d = testing::SimulateSmallPaperDataset(
+      {.r_obs = 60.0, .theta_obs = 0.6, .p_obs = 0.5, .trajectories = 2, .max_steps = 300, .seed = 11});
+  ASSERT_EQ(d.trajectories[0].states.size(), 301u);  // cut at the limit
+  DemonstrationOptions o;
+  o.action_stride = 4;
+  const std::vector<uint32_t> ids = {0, 1};
+  const Demonstrations recorded = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  o.expert_labels = true;
+  const Demonstrations expert = BuildDemonstrations(d, PaperAgentModel(), o, ids);
+  EXPECT_EQ(expert.actions, recorded.actions);
+  EXPECT_EQ(expert.conditions, recorded.conditions);
+}
+
+// On data generated with action noise the labels are the noise-free agent's moves: from
+// the start, exactly those of the noise-free dataset with the same seed (same layouts,
+// same detection draws), which the noisy record itself is not.
+TEST(DemonstrationsTest, ExpertLabelsOfNoisyDataAreTheNoiseFreeAgentsMoves) {
+  testing::SmallPaperDatasetSpec spec{
+      .r_obs = 60.0, .theta_obs = 0.6, .p_obs = 0.5, .trajectories = 1, .max_steps = 400, .seed = 5};
+  const Dataset clean = testing::SimulateSmallPaperDataset(spec);
+  spec.noise.sigma = {0.05, 0.01, 0.0};
+  const Dataset noisy = testing::SimulateSmallPaperDataset(spec);
+  DemonstrationOptions o;
+  o.frame_step = 50;
+  const std::vector<uint32_t> ids = {0};
+  const Demonstrations truth = BuildDemonstrations(clean, PaperAgentModel(), o, ids);
+  const Demonstrations recorded = BuildDemonstrations(noisy, PaperAgentModel(), o, ids);
+  o.expert_labels = true;
+  const Demonstrations expert = BuildDemonstrations(noisy, PaperAgentModel(), o, ids);
+  ASSERT_EQ(expert.size(), recorded.size());
+  EXPECT_EQ(expert.conditions, recorded.conditions);  // only the labels change
+  const size_t n = static_cast<size_t>(o.horizon) * Demonstrations::kActionDim;
+  const std::vector<float> first(expert.actions.begin(), expert.actions.begin() + n);
+  EXPECT_EQ(first, std::vector<float>(truth.actions.begin(), truth.actions.begin() + n));
+  EXPECT_NE(first, std::vector<float>(recorded.actions.begin(), recorded.actions.begin() + n));
+  // Later samples start from states the noise reached; their labels are still moves of
+  // at most vmax h = 0.5 a step, and not the recorded ones.
+  EXPECT_NE(expert.actions, recorded.actions);
+  for (size_t i = 0; i < expert.actions.size(); i += 3)
+    EXPECT_LE(std::hypot(expert.actions[i], expert.actions[i + 1]), 0.5f * o.action_stride + 1e-5f);
+}
+
+TEST(DemonstrationsTest, ExpertLabelsRefuseDataOfAnotherPolicy) {
+  Dataset d = testing::SimulateSmallPaperDataset(
+      {.r_obs = 60.0, .theta_obs = 0.6, .p_obs = 1.0, .trajectories = 1, .max_steps = 50, .seed = 2});
+  d.info.policy = "diffusion";
+  DemonstrationOptions o;
+  o.expert_labels = true;
+  const std::vector<uint32_t> ids = {0};
+  EXPECT_THROW(BuildDemonstrations(d, PaperAgentModel(), o, ids), std::invalid_argument);
+  o.expert_labels = false;
+  EXPECT_NO_THROW(BuildDemonstrations(d, PaperAgentModel(), o, ids));
 }
 
 TEST(DemonstrationsTest, SplitIsByTrajectorySeededAndComplete) {
