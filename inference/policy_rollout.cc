@@ -87,10 +87,14 @@ TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentSta
   if (states.empty()) return m;
   m.reached_goal = world.GoalReached(states.back().position);
   size_t near = 0;
+  const Box& box = world.bounds;
   for (size_t t = 0; t < states.size(); ++t) {
+    const Vec2& p = states[t].position;
+    if ((p.array() < box.min.array()).any() || (p.array() > box.max.array()).any())
+      m.left_world = true;
     bool close = false;
     for (const Obstacle& o : world.obstacles) {
-      const double d = (states[t].position - o.CentreAt(t * h)).norm();
+      const double d = (p - o.CentreAt(t * h)).norm();
       if (d < o.radius() + options.agent_radius) m.collided = true;
       if (d < options.proximity_radius) close = true;
     }
@@ -157,10 +161,12 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
       s.goal_rate += x.reached_goal;
       s.collision_rate += x.collided;
       s.proximity_rate += x.proximity_rate;
+      s.left_world_rate += x.left_world;
     }
     s.goal_rate /= n;
     s.collision_rate /= n;
     s.proximity_rate /= n;
+    s.left_world_rate /= n;
     return s;
   };
   out.learned = summarise(learned);

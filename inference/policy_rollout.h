@@ -13,8 +13,10 @@
 //
 // Metrics per roll-out: reached the goal; collided (some step has an obstacle centre
 // nearer than its radius plus agent_radius); proximity rate (fraction of steps within
-// proximity_radius of some obstacle centre); normalised Frechet distance to the
-// reference policy's trajectory on the same layout, observation model and seed.
+// proximity_radius of some obstacle centre); left the world (some step outside the
+// world's bounds: nothing stops a learned policy there, and the reference never goes);
+// normalised Frechet distance to the reference policy's trajectory on the same layout,
+// observation model and seed.
 //
 //   PolicyComparison c = CompareWithReference(MakeScenario("paper-policy"), policy, {});
 #pragma once
@@ -43,11 +45,12 @@ struct RolloutOptions {
 struct TrajectoryMetrics {
   bool reached_goal = false;
   bool collided = false;
+  bool left_world = false;  // some position outside world.bounds (the edge is inside)
   double proximity_rate = 0.0;
 };
 
 struct RolloutSummary {
-  double goal_rate = 0.0, collision_rate = 0.0, proximity_rate = 0.0;
+  double goal_rate = 0.0, collision_rate = 0.0, proximity_rate = 0.0, left_world_rate = 0.0;
 };
 
 struct PolicyComparison {

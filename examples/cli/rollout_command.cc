@@ -84,7 +84,8 @@ void AddRolloutCommand(CLI::App& app) {
     auto rates = [](const RolloutSummary& s) {
       return nlohmann::json{{"goal_rate", s.goal_rate},
                             {"collision_rate", s.collision_rate},
-                            {"proximity_rate", s.proximity_rate}};
+                            {"proximity_rate", s.proximity_rate},
+                            {"left_world_rate", s.left_world_rate}};
     };
     std::vector<bool> reference_reached;
     int reached = 0;
@@ -130,6 +131,8 @@ void AddRolloutCommand(CLI::App& app) {
                 c.reference.collision_rate);
     std::printf("%-26s %12.4f %12.4f\n", "proximity rate", c.learned.proximity_rate,
                 c.reference.proximity_rate);
+    std::printf("%-26s %12.3f %12.3f\n", "left the world", c.learned.left_world_rate,
+                c.reference.left_world_rate);
   });
 }
 

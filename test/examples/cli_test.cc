@@ -290,7 +290,7 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
                                      " --trajectories 2 --threads 1 --seed 1000 --json");
   ASSERT_EQ(roll.status, 0) << roll.err;
   const auto k = nlohmann::json::parse(roll.out);
-  for (const char* field : {"goal_rate", "collision_rate", "proximity_rate"}) {
+  for (const char* field : {"goal_rate", "collision_rate", "proximity_rate", "left_world_rate"}) {
     for (const auto& rates : {k, k["reference"]}) {
       EXPECT_GE(rates[field].get<double>(), 0.0) << field;
       EXPECT_LE(rates[field].get<double>(), 1.0) << field;
