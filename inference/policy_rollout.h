@@ -14,7 +14,8 @@
 // Metrics per roll-out: reached the goal; collided (some step has an obstacle centre
 // nearer than its radius plus agent_radius); proximity rate (fraction of steps within
 // proximity_radius of some obstacle centre); left the world (some step outside the
-// world's bounds: nothing stops a learned policy there, and the reference never goes);
+// world's bounds; the paper's world has no walls, and the reference itself crosses
+// them, overshooting the goal's x or dipping under y = 0 while it avoids);
 // normalised Frechet distance to the reference policy's trajectory on the same layout,
 // observation model and seed.
 //
