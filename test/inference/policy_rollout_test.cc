@@ -42,10 +42,12 @@ TEST(MeasureTrajectoryTest, CountsGoalCollisionProximityAndLeavingByHand) {
   EXPECT_FALSE(MeasureTrajectory(w, clear, 1.0, o).collided);
 
   // A point on the edge of the bounds is inside; one a little past any edge is not.
-  EXPECT_FALSE(MeasureTrajectory(w, Path({Vec2(0, 50), Vec2(100, 0)}), 1.0, o).left_world);
-  for (const Vec2& out : {Vec2(-0.1, 25), Vec2(100.1, 25), Vec2(10, -0.1), Vec2(10, 50.1)}) {
-    const TrajectoryMetrics left = MeasureTrajectory(w, Path({Vec2(10, 25), out, Vec2(90, 25)}),
-                                                     1.0, o);
+  EXPECT_FALSE(
+      MeasureTrajectory(w, Path({Vec2(0, 50), Vec2(100, 0)}), 1.0, o).left_world);
+  for (const Vec2& out :
+       {Vec2(-0.1, 25), Vec2(100.1, 25), Vec2(10, -0.1), Vec2(10, 50.1)}) {
+    const TrajectoryMetrics left =
+        MeasureTrajectory(w, Path({Vec2(10, 25), out, Vec2(90, 25)}), 1.0, o);
     EXPECT_TRUE(left.left_world) << out.transpose();
     EXPECT_TRUE(left.reached_goal);  // leaving and coming back still ends at the goal
   }
