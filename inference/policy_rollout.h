@@ -15,7 +15,7 @@
 // nearer than its radius plus agent_radius); proximity rate (fraction of steps within
 // proximity_radius of some obstacle centre); left the world (some step outside the
 // world's bounds; the paper's world has no walls, and the reference itself crosses
-// them, overshooting the goal's x or dipping under y = 0 while it avoids);
+// them, past x = 640 or under y = 0);
 // normalised Frechet distance to the reference policy's trajectory on the same layout,
 // observation model and seed.
 //
