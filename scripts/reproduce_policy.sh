@@ -7,7 +7,8 @@
 # the reference policy on the same layouts. Prints a Markdown table on stdout. Its
 # last column is the yardstick of a policy that does not adapt at all: the reference
 # policy still observing with the training model, against the reference with the new
-# one, on the same layouts.
+# one, on the same layouts (a dash on the training model's row, where the two are
+# the same policy). Each command's progress and errors go to a .log beside its output.
 #
 #   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS] [TRAIN-POLICY FLAGS...]
 # defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid), the
@@ -24,31 +25,41 @@ glimpse=build/glimpse
 mkdir -p "$work"
 
 data="$work/paper-policy"
-[ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 --out "$data" >/dev/null 2>&1
+[ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 --out "$data" \
+  >/dev/null 2>"$work/simulate.log"
 if [ ! -e "$model" ]; then
   resume=""; [ -e "$model.ckpt" ] && resume="--resume"
-  "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json"
+  "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json" \
+    2>"$work/train.log"
 fi
 
-echo '{"estimate": {"r_obs": 70, "theta_obs": 0.5236, "p_obs": 1}}' >"$work/training_cone.json"
-echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | reference goal / collision / proximity | reference at the training model: Frechet mean |"
-echo "|---|---|---|---|---|---|---|---|"
+# The training model is the dataset's recorded truth, not a constant of this script.
+python3 - "$data/meta.json" >"$work/training_cone.json" <<'PY'
+import json, sys
+t = json.load(open(sys.argv[1]))["truth"]
+print(json.dumps({"estimate": {k: t[k] for k in ("r_obs", "theta_obs", "p_obs")}}))
+PY
+echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | left the world | reference goal / collision / proximity / left the world | reference at the training model: Frechet mean |"
+echo "|---|---|---|---|---|---|---|---|---|"
 for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77"; do
   set -- $setting
   out="$work/rollout_$1_$2.json"
   "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
-    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>/dev/null
+    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>"${out%.json}.log"
   reference="$work/reference_$1_$2"
   [ -d "$reference" ] || "$glimpse" simulate --r-obs "$1" --theta-obs "$2" --p-obs 1 --trajectories 100 \
-    --seed 1000 --out "$reference" >/dev/null 2>&1
+    --seed 1000 --out "$reference" >/dev/null 2>"$reference.log"
   "$glimpse" evaluate --data "$reference" --estimate "$work/training_cone.json" --json \
-    >"$work/unadapted_$1_$2.json" 2>/dev/null
-  python3 - "$out" "$1" "$2" "$3" "$work/unadapted_$1_$2.json" <<'PY'
+    >"$work/unadapted_$1_$2.json" 2>"$work/unadapted_$1_$2.log"
+  python3 - "$out" "$1" "$2" "$3" "$work/unadapted_$1_$2.json" "$work/training_cone.json" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1])); r = j["reference"]
-u = json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]
+cone = json.load(open(sys.argv[6]))["estimate"]
+same = abs(float(sys.argv[2]) - cone["r_obs"]) < 1e-9 and abs(float(sys.argv[3]) - cone["theta_obs"]) < 1e-9
+u = "-" if same else f'{json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]:.2f}'
 print(f"| ({sys.argv[2]}, {sys.argv[3]}) | {sys.argv[4]} | {j['frechet_normalized']['mean']:.2f} +/- "
       f"{j['frechet_normalized']['std']:.2f} | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
-      f"{j['proximity_rate']:.4f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / {r['proximity_rate']:.4f} | {u:.2f} |")
+      f"{j['proximity_rate']:.4f} | {j['left_world_rate']:.2f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / "
+      f"{r['proximity_rate']:.4f} / {r['left_world_rate']:.2f} | {u} |")
 PY
 done
