@@ -115,9 +115,10 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   const TrajectorySpec spec{scenario.h, scenario.max_steps, scenario.noise};
   const size_t n = static_cast<size_t>(options.trajectories);
 
-  std::vector<TrajectoryMetrics> learned(n);
   PolicyComparison out;
+  std::vector<TrajectoryMetrics>& learned = out.learned_metrics;
   std::vector<TrajectoryMetrics>& ref = out.reference_metrics;
+  learned.resize(n);
   ref.resize(n);
   out.frechet.resize(n);
   out.frechet_floor_at_goal.resize(n);

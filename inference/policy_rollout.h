@@ -69,7 +69,7 @@ struct PolicyComparison {
   std::vector<double> frechet_floor_at_goal;  // per roll-out
   double frechet_floor_at_goal_mean = 0.0;
   RolloutSummary learned, reference;
-  std::vector<TrajectoryMetrics> reference_metrics;  // per roll-out
+  std::vector<TrajectoryMetrics> learned_metrics, reference_metrics;  // per roll-out
   double decisions_per_second = 0.0;             // learned policy, all threads
   // The learned policy's roll-outs, layout i at index i, when keep_trajectories is set.
   // The reference's are `SimulateScenario` with the same seed: same layouts, same draws.

@@ -87,14 +87,23 @@ void AddRolloutCommand(CLI::App& app) {
                             {"proximity_rate", s.proximity_rate},
                             {"left_world_rate", s.left_world_rate}};
     };
-    std::vector<bool> reference_reached;
     int reached = 0;
-    for (const TrajectoryMetrics& m : c.reference_metrics) {
-      reference_reached.push_back(m.reached_goal);
-      reached += m.reached_goal;
-    }
+    for (const TrajectoryMetrics& m : c.reference_metrics) reached += m.reached_goal;
+    // Per roll-out outcomes, so a reader can tell which layouts carry the mean.
+    auto outcomes = [](nlohmann::json& j, const std::vector<TrajectoryMetrics>& metrics) {
+      std::vector<bool> goal, collided, left;
+      for (const TrajectoryMetrics& m : metrics) {
+        goal.push_back(m.reached_goal);
+        collided.push_back(m.collided);
+        left.push_back(m.left_world);
+      }
+      j["reached_goal"] = goal;
+      j["collided"] = collided;
+      j["left_world"] = left;
+    };
     if (args->json) {
       nlohmann::json j = rates(c.learned);
+      outcomes(j, c.learned_metrics);
       j["frechet_normalized"] = {
           {"mean", c.frechet_mean},
           {"std", c.frechet_std},
@@ -106,7 +115,7 @@ void AddRolloutCommand(CLI::App& app) {
           {"floor_reaching_goal",
            {{"mean", c.frechet_floor_at_goal_mean}, {"per_trajectory", c.frechet_floor_at_goal}}}};
       j["reference"] = rates(c.reference);
-      j["reference"]["reached_goal"] = reference_reached;
+      outcomes(j["reference"], c.reference_metrics);
       j["trajectories"] = args->trajectories;
       j["observation"] = scenario.truth;
       j["sampler"] = args->sampler.empty() ? policy.model().policy.sampler : args->sampler;

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "inference/frechet_distance.h"
+#include "inference/policy_rollout.h"
 #include "inference/simulator.h"
 #include "models/dataset_io.h"
 
@@ -356,6 +357,15 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
     const Trajectory& r = reference.trajectories[i];
     const bool at_goal = r.world.GoalReached(r.states.back().position);
     EXPECT_EQ(k["reference"]["reached_goal"][i].get<bool>(), at_goal);
+    // The learned outcomes are those of the written roll-outs.
+    const Trajectory& l = learned.trajectories[i];
+    const TrajectoryMetrics m = MeasureTrajectory(l.world, l.states, scenario.h, {});
+    EXPECT_EQ(k["reached_goal"][i].get<bool>(), m.reached_goal);
+    EXPECT_EQ(k["collided"][i].get<bool>(), m.collided);
+    EXPECT_EQ(k["left_world"][i].get<bool>(), m.left_world);
+    const TrajectoryMetrics mr = MeasureTrajectory(r.world, r.states, scenario.h, {});
+    EXPECT_EQ(k["reference"]["collided"][i].get<bool>(), mr.collided);
+    EXPECT_EQ(k["reference"]["left_world"][i].get<bool>(), mr.left_world);
     if (!at_goal) continue;
     sum += k["frechet_normalized"]["per_trajectory"][i].get<double>();
     ++reached;
