@@ -95,7 +95,10 @@ TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentSta
     bool close = false;
     for (const Obstacle& o : world.obstacles) {
       const double d = (p - o.CentreAt(t * h)).norm();
-      if (d < o.radius() + options.agent_radius) m.collided = true;
+      if (d < o.radius() + options.agent_radius) {
+        m.collided = true;
+        if (t == 0) m.started_in_obstacle = true;
+      }
       if (d < options.proximity_radius) close = true;
     }
     near += close;
@@ -176,6 +179,8 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   out.frechet_floor_at_goal_mean = MeanAndStd(out.frechet_floor_at_goal).first;
   std::tie(out.frechet_mean_reference_reached, out.frechet_std_reference_reached) =
       MeanAndStd(out.frechet, [&](size_t i) { return ref[i].reached_goal; });
+  std::tie(out.frechet_mean_start_clear, out.frechet_std_start_clear) =
+      MeanAndStd(out.frechet, [&](size_t i) { return !ref[i].started_in_obstacle; });
   return out;
 }
 

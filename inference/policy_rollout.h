@@ -15,7 +15,7 @@
 // nearer than its radius plus agent_radius); proximity rate (fraction of steps within
 // proximity_radius of some obstacle centre); left the world (some step outside the
 // world's bounds; the paper's world has no walls, and the reference itself crosses
-// them, past x = 640 or under y = 0);
+// them, past x = 640 or under y = 0); started inside an obstacle;
 // normalised Frechet distance to the reference policy's trajectory on the same layout,
 // observation model and seed.
 //
@@ -47,6 +47,10 @@ struct TrajectoryMetrics {
   bool reached_goal = false;
   bool collided = false;
   bool left_world = false;  // some position outside world.bounds (the edge is inside)
+  // The first position already collides. The paper's layouts do not keep obstacles
+  // off the start (centres uniform over the world), and on such a layout the
+  // reference policy may never get out of the obstacle it starts in.
+  bool started_in_obstacle = false;
   double proximity_rate = 0.0;
 };
 
@@ -61,6 +65,8 @@ struct PolicyComparison {
   // where it does not, a learned policy that does ends far from it, and those few
   // layouts carry the mean.
   double frechet_mean_reference_reached = 0.0, frechet_std_reference_reached = 0.0;
+  // The same over the layouts whose start no obstacle covers (NaN if none).
+  double frechet_mean_start_clear = 0.0, frechet_std_start_clear = 0.0;
   // The least normalised Frechet distance any roll-out that reaches the goal can have
   // on each layout: the discrete Frechet distance couples the two last points, and one
   // within goal_tolerance of the goal is at least |reference end - goal| - goal_tolerance

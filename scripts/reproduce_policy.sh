@@ -39,8 +39,8 @@ import json, sys
 t = json.load(open(sys.argv[1]))["truth"]
 print(json.dumps({"estimate": {k: t[k] for k in ("r_obs", "theta_obs", "p_obs")}}))
 PY
-echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | goal rate | collision rate | proximity rate | left the world | reference goal / collision / proximity / left the world | reference at the training model: Frechet mean |"
-echo "|---|---|---|---|---|---|---|---|---|"
+echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | where the start is clear (layouts) | goal rate | collision rate | proximity rate | left the world | reference goal / collision / proximity / left the world | reference at the training model: Frechet mean |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
 for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77"; do
   set -- $setting
   out="$work/rollout_$1_$2.json"
@@ -55,10 +55,11 @@ for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77";
 import json, sys
 j = json.load(open(sys.argv[1])); r = j["reference"]
 cone = json.load(open(sys.argv[6]))["estimate"]
+c = j["frechet_normalized"]["where_start_clear"]
 same = abs(float(sys.argv[2]) - cone["r_obs"]) < 1e-9 and abs(float(sys.argv[3]) - cone["theta_obs"]) < 1e-9
 u = "-" if same else f'{json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]:.2f}'
 print(f"| ({sys.argv[2]}, {sys.argv[3]}) | {sys.argv[4]} | {j['frechet_normalized']['mean']:.2f} +/- "
-      f"{j['frechet_normalized']['std']:.2f} | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
+      f"{j['frechet_normalized']['std']:.2f} | {c['mean']:.2f} ({c['trajectories']}) | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
       f"{j['proximity_rate']:.4f} | {j['left_world_rate']:.2f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / "
       f"{r['proximity_rate']:.4f} / {r['left_world_rate']:.2f} | {u} |")
 PY

@@ -87,19 +87,24 @@ void AddRolloutCommand(CLI::App& app) {
                             {"proximity_rate", s.proximity_rate},
                             {"left_world_rate", s.left_world_rate}};
     };
-    int reached = 0;
-    for (const TrajectoryMetrics& m : c.reference_metrics) reached += m.reached_goal;
+    int reached = 0, start_clear = 0;
+    for (const TrajectoryMetrics& m : c.reference_metrics) {
+      reached += m.reached_goal;
+      start_clear += !m.started_in_obstacle;
+    }
     // Per roll-out outcomes, so a reader can tell which layouts carry the mean.
     auto outcomes = [](nlohmann::json& j, const std::vector<TrajectoryMetrics>& metrics) {
-      std::vector<bool> goal, collided, left;
+      std::vector<bool> goal, collided, left, started_in;
       for (const TrajectoryMetrics& m : metrics) {
         goal.push_back(m.reached_goal);
         collided.push_back(m.collided);
         left.push_back(m.left_world);
+        started_in.push_back(m.started_in_obstacle);
       }
       j["reached_goal"] = goal;
       j["collided"] = collided;
       j["left_world"] = left;
+      j["started_in_obstacle"] = started_in;
     };
     if (args->json) {
       nlohmann::json j = rates(c.learned);
@@ -112,6 +117,10 @@ void AddRolloutCommand(CLI::App& app) {
            {{"mean", c.frechet_mean_reference_reached},
             {"std", c.frechet_std_reference_reached},
             {"trajectories", reached}}},
+          {"where_start_clear",
+           {{"mean", c.frechet_mean_start_clear},
+            {"std", c.frechet_std_start_clear},
+            {"trajectories", start_clear}}},
           {"floor_reaching_goal",
            {{"mean", c.frechet_floor_at_goal_mean}, {"per_trajectory", c.frechet_floor_at_goal}}}};
       j["reference"] = rates(c.reference);
@@ -134,6 +143,8 @@ void AddRolloutCommand(CLI::App& app) {
     std::printf("%-26s %12.3f %12s\n", "  std", c.frechet_std, "");
     const std::string split = "  where ref. reached (" + std::to_string(reached) + ")";
     std::printf("%-26s %12.3f %12s\n", split.c_str(), c.frechet_mean_reference_reached, "");
+    const std::string clear = "  where start clear (" + std::to_string(start_clear) + ")";
+    std::printf("%-26s %12.3f %12s\n", clear.c_str(), c.frechet_mean_start_clear, "");
     std::printf("%-26s %12.3f %12s\n", "  floor at the goal", c.frechet_floor_at_goal_mean, "");
     std::printf("%-26s %12.3f %12.3f\n", "goal rate", c.learned.goal_rate, c.reference.goal_rate);
     std::printf("%-26s %12.3f %12.3f\n", "collision rate", c.learned.collision_rate,

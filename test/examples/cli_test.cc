@@ -397,6 +397,28 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const std::string written = Slurp(out / "trajectories.csv");
   ExpectOneLineError(Glimpse(two_threads), "already exists");
   EXPECT_EQ(Slurp(out / "trajectories.csv"), written);
+
+  // The split by a start no obstacle covers. Seed 1000's first two layouts keep
+  // their obstacles off the start; seed 2000's first puts one on it (counted here from
+  // the drawn layout, not from the roll-out), so its split is empty.
+  const auto& clear = k["frechet_normalized"]["where_start_clear"];
+  EXPECT_EQ(clear["trajectories"].get<int>(), 2);
+  EXPECT_NEAR(clear["mean"].get<double>(), k["frechet_normalized"]["mean"].get<double>(), 1e-12);
+  EXPECT_FALSE(k["started_in_obstacle"][0].get<bool>());
+  const World covered = DrawLayout(scenario, 2000, 0);
+  bool on_start = false;
+  for (const Obstacle& o : covered.obstacles)
+    on_start |= (o.CentreAt(0.0) - covered.start.position).norm() < o.radius();
+  ASSERT_TRUE(on_start);
+  const CommandResult first = Glimpse("rollout --model " + model.string() +
+                                      " --trajectories 1 --threads 1 --seed 2000 --json");
+  ASSERT_EQ(first.status, 0) << first.err;
+  const auto f = nlohmann::json::parse(first.out);
+  EXPECT_TRUE(f["started_in_obstacle"][0].get<bool>());
+  EXPECT_TRUE(f["reference"]["started_in_obstacle"][0].get<bool>());
+  EXPECT_TRUE(f["collided"][0].get<bool>());
+  EXPECT_EQ(f["frechet_normalized"]["where_start_clear"]["trajectories"].get<int>(), 0);
+  EXPECT_TRUE(f["frechet_normalized"]["where_start_clear"]["mean"].is_null());
 }
 
 // --conditioning cross_attention is recorded in the model file, and rollout runs the

@@ -34,6 +34,17 @@ TEST(MeasureTrajectoryTest, CountsGoalCollisionProximityAndLeavingByHand) {
   EXPECT_FALSE(m.collided);
   EXPECT_FALSE(m.left_world);
   EXPECT_DOUBLE_EQ(m.proximity_rate, 1.0 / 4.0);
+  EXPECT_FALSE(m.started_in_obstacle);
+  // Starting 8 from the centre, inside its radius of 10, and leaving it.
+  const TrajectoryMetrics inside =
+      MeasureTrajectory(w, Path({Vec2(42, 25), Vec2(30, 25), Vec2(90, 25)}), 1.0, o);
+  EXPECT_TRUE(inside.started_in_obstacle);
+  EXPECT_TRUE(inside.collided);
+  // Entering it later collides without having started in it.
+  const TrajectoryMetrics later =
+      MeasureTrajectory(w, Path({Vec2(30, 25), Vec2(45, 25), Vec2(90, 25)}), 1.0, o);
+  EXPECT_TRUE(later.collided);
+  EXPECT_FALSE(later.started_in_obstacle);
 
   // 15 from the centre collides once the agent's radius reaches past 5.
   o.agent_radius = 6;
