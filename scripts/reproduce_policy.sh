@@ -41,23 +41,34 @@ print(json.dumps({"estimate": {k: t[k] for k in ("r_obs", "theta_obs", "p_obs")}
 PY
 echo "| observation model (r_obs, theta_obs) | paper | Frechet mean +/- std | where the start is clear (layouts) | goal rate | collision rate | proximity rate | left the world | reference goal / collision / proximity / left the world | reference at the training model: Frechet mean |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
+# Succeeds when (r_obs, theta_obs) = ($1, $2) is not the training model.
+not_training_cone() {
+  python3 -c 'import json, sys
+c = json.load(open(sys.argv[1]))["estimate"]
+sys.exit(abs(float(sys.argv[2]) - c["r_obs"]) < 1e-9 and abs(float(sys.argv[3]) - c["theta_obs"]) < 1e-9)' \
+    "$work/training_cone.json" "$1" "$2"
+}
 for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77"; do
   set -- $setting
   out="$work/rollout_$1_$2.json"
   "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
     --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>"${out%.json}.log"
-  reference="$work/reference_$1_$2"
-  [ -d "$reference" ] || "$glimpse" simulate --r-obs "$1" --theta-obs "$2" --p-obs 1 --trajectories 100 \
-    --seed 1000 --out "$reference" >/dev/null 2>"$reference.log"
-  "$glimpse" evaluate --data "$reference" --estimate "$work/training_cone.json" --json \
-    >"$work/unadapted_$1_$2.json" 2>"$work/unadapted_$1_$2.log"
-  python3 - "$out" "$1" "$2" "$3" "$work/unadapted_$1_$2.json" "$work/training_cone.json" <<'PY'
+  # The yardstick needs the reference under the new model; on the training model's
+  # row the two policies are one, so there is nothing to run.
+  unadapted=-
+  if not_training_cone "$1" "$2"; then
+    reference="$work/reference_$1_$2"
+    unadapted="$work/unadapted_$1_$2.json"
+    [ -d "$reference" ] || "$glimpse" simulate --r-obs "$1" --theta-obs "$2" --p-obs 1 --trajectories 100 \
+      --seed 1000 --out "$reference" >/dev/null 2>"$reference.log"
+    "$glimpse" evaluate --data "$reference" --estimate "$work/training_cone.json" --json \
+      >"$unadapted" 2>"${unadapted%.json}.log"
+  fi
+  python3 - "$out" "$1" "$2" "$3" "$unadapted" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1])); r = j["reference"]
-cone = json.load(open(sys.argv[6]))["estimate"]
 c = j["frechet_normalized"]["where_start_clear"]
-same = abs(float(sys.argv[2]) - cone["r_obs"]) < 1e-9 and abs(float(sys.argv[3]) - cone["theta_obs"]) < 1e-9
-u = "-" if same else f'{json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]:.2f}'
+u = "-" if sys.argv[5] == "-" else f'{json.load(open(sys.argv[5]))["frechet_normalized"]["mean"]:.2f}'
 print(f"| ({sys.argv[2]}, {sys.argv[3]}) | {sys.argv[4]} | {j['frechet_normalized']['mean']:.2f} +/- "
       f"{j['frechet_normalized']['std']:.2f} | {c['mean']:.2f} ({c['trajectories']}) | {j['goal_rate']:.2f} | {j['collision_rate']:.2f} | "
       f"{j['proximity_rate']:.4f} | {j['left_world_rate']:.2f} | {r['goal_rate']:.2f} / {r['collision_rate']:.2f} / "
