@@ -6,6 +6,8 @@
 //   BM_Decision/ddpm100  the same with 100 DDPM steps
 //   BM_Decision/hybrid_cross_attention  hybrid with the cross-attention conditioning
 //                        (4 heads, one 64-wide token a frame and one for the step)
+//   BM_DecisionBatch/B   hybrid decisions of B roll-outs planned as one batch, as
+//                        rollout --batch B runs them (decisions_per_second)
 //   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
 //   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
@@ -87,6 +89,29 @@ BENCHMARK_CAPTURE(BM_Decision, ddpm100, std::string("ddpm"), &Model)
 BENCHMARK_CAPTURE(BM_Decision, hybrid_cross_attention, std::string("hybrid"),
                   &CrossAttentionModel)
     ->Unit(benchmark::kMillisecond);
+
+// Decisions of state.range(0) roll-outs planned as one batch (PlanBatch, as rollout
+// runs them): the time per decision is the iteration time over the batch; the counter
+// `decisions_per_second` says it directly.
+void BM_DecisionBatch(benchmark::State& state) {
+  torch::set_num_threads(1);
+  DiffusionPolicy policy(Model(), "hybrid");
+  const size_t batch = static_cast<size_t>(state.range(0));
+  const std::vector<ObservationFrame> history = History();
+  const std::vector<std::span<const ObservationFrame>> histories(batch, history);
+  std::vector<float> normals(batch * policy.NormalsPerDecision()),
+      actions(batch * policy.ActionsSize());
+  std::mt19937 rng(1);
+  std::normal_distribution<float> normal;
+  for (float& z : normals) z = normal(rng);
+  for (auto _ : state) {
+    policy.PlanBatch(histories, normals, actions);
+    benchmark::DoNotOptimize(actions.data());
+  }
+  state.counters["decisions_per_second"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * batch), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_DecisionBatch)->Arg(1)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 
 void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)()) {
   UnetForward net(model().unet, model().weights);

@@ -4,6 +4,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <limits>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <tuple>
@@ -17,13 +20,97 @@
 namespace glimpse {
 namespace {
 
-// The decision's standard normals, four per address.
-void FillNormals(const RandomStream& stream, uint32_t trajectory, uint32_t decision,
-                 std::span<float> out) {
-  for (size_t i = 0; i < out.size(); i += 4) {
-    const auto z = stream.Normals(trajectory, decision, static_cast<uint32_t>(i / 4));
-    for (size_t j = 0; j < 4 && i + j < out.size(); ++j) out[i + j] = static_cast<float>(z[j]);
+// One roll-out in progress: the states so far and the observation frames its next
+// decision sees. Roll-outs advance one decision at a time, so a thread can run several
+// side by side and plan for all of them as one batch.
+class Rollout {
+ public:
+  Rollout(const World& world, const DetectionFunction& detection, const DiffusionModel& model,
+          double h, int max_steps, uint64_t seed, uint32_t trajectory)
+      : world_(world), detection_(detection), model_(model), h_(h), max_steps_(max_steps),
+        trajectory_(trajectory), detection_draws_(seed, RandomStream::Purpose::kDetection),
+        noise_(seed, RandomStream::Purpose::kPolicy), states_{world.start}, history_(1) {
+    history_[0].state = world.start;
+    history_[0].goal = world.goal;
+    NoticeObstacles(world, detection, detection_draws_, trajectory, 0, 0.0, world.start,
+                    history_[0].detected);
   }
+
+  bool done() const { return done_; }
+  std::span<const ObservationFrame> history() const { return history_; }
+  uint32_t decisions() const { return decision_; }
+  std::vector<AgentState>& states() { return states_; }
+
+  // The next decision's standard normals, four per address (trajectory, decision, i).
+  void FillNormals(std::span<float> out) const {
+    for (size_t i = 0; i < out.size(); i += 4) {
+      const auto z = noise_.Normals(trajectory_, decision_, static_cast<uint32_t>(i / 4));
+      for (size_t j = 0; j < 4 && i + j < out.size(); ++j)
+        out[i + j] = static_cast<float>(z[j]);
+    }
+  }
+
+  // Carries out the first executed_actions of the plan, sensing after each.
+  void Execute(std::span<const float> actions) {
+    ++decision_;
+    const int stride = model_.policy.action_stride;
+    const int keep = model_.observation.observation_steps;
+    for (int k = 0; k < model_.policy.executed_actions && !done_; ++k) {
+      const AgentState from = states_.back();
+      const Vec2 d(actions[3 * k], actions[3 * k + 1]);
+      const double dpsi = actions[3 * k + 2];
+      for (int j = 1; j <= stride; ++j) {
+        AgentState x = from;
+        x.position = from.position + d * (static_cast<double>(j) / stride);
+        x.psi = WrapAngle(from.psi + dpsi * j / stride);
+        if (model_.policy.body_fixed_sensor) x.phi = x.psi;
+        else if (d.norm() > 1e-12) x.phi = std::atan2(d.y(), d.x());
+        states_.push_back(x);
+        ++t_;
+        if (world_.GoalReached(x.position) || t_ >= max_steps_) {
+          done_ = true;
+          break;
+        }
+      }
+      ObservationFrame frame;
+      frame.state = states_.back();
+      frame.goal = world_.goal;
+      NoticeObstacles(world_, detection_, detection_draws_, trajectory_, t_, t_ * h_,
+                      frame.state, frame.detected);
+      history_.push_back(std::move(frame));
+      if (static_cast<int>(history_.size()) > keep) history_.erase(history_.begin());
+    }
+  }
+
+ private:
+  const World& world_;
+  const DetectionFunction& detection_;
+  const DiffusionModel& model_;
+  double h_;
+  int max_steps_;
+  uint32_t trajectory_;
+  RandomStream detection_draws_, noise_;
+  std::vector<AgentState> states_;
+  std::vector<ObservationFrame> history_;
+  int t_ = 0;
+  uint32_t decision_ = 0;
+  bool done_ = false;
+};
+
+// Plans the next decision of every roll-out in `active` as one batch and carries it out.
+void Advance(std::span<Rollout* const> active, DiffusionPolicy& policy,
+             std::vector<float>& normals, std::vector<float>& actions) {
+  const size_t per = policy.NormalsPerDecision(), n = policy.ActionsSize();
+  normals.resize(active.size() * per);
+  actions.resize(active.size() * n);
+  std::vector<std::span<const ObservationFrame>> histories;
+  for (size_t i = 0; i < active.size(); ++i) {
+    active[i]->FillNormals(std::span(normals).subspan(i * per, per));
+    histories.push_back(active[i]->history());
+  }
+  policy.PlanBatch(histories, normals, actions);
+  for (size_t i = 0; i < active.size(); ++i)
+    active[i]->Execute(std::span(actions).subspan(i * n, n));
 }
 
 }  // namespace
@@ -32,53 +119,12 @@ std::vector<AgentState> RolloutTrajectory(const World& world, const DetectionFun
                                           DiffusionPolicy& policy, double h, int max_steps,
                                           uint64_t seed, uint32_t trajectory,
                                           size_t* decisions) {
-  const DiffusionModel& m = policy.model();
-  const int stride = m.policy.action_stride, executed = m.policy.executed_actions;
-  const int keep = m.observation.observation_steps;
-  const RandomStream detection_draws(seed, RandomStream::Purpose::kDetection);
-  const RandomStream noise(seed, RandomStream::Purpose::kPolicy);
-  std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
-
-  std::vector<AgentState> states{world.start};
-  std::vector<ObservationFrame> history(1);
-  history[0].state = world.start;
-  history[0].goal = world.goal;
-  NoticeObstacles(world, detection, detection_draws, trajectory, 0, 0.0, world.start,
-                  history[0].detected);
-  int t = 0;
-  uint32_t decision = 0;
-  bool done = false;
-  while (!done) {
-    FillNormals(noise, trajectory, decision++, normals);
-    policy.Plan(history, normals, actions);
-    for (int k = 0; k < executed && !done; ++k) {
-      const AgentState from = states.back();
-      const Vec2 d(actions[3 * k], actions[3 * k + 1]);
-      const double dpsi = actions[3 * k + 2];
-      for (int j = 1; j <= stride; ++j) {
-        AgentState x = from;
-        x.position = from.position + d * (static_cast<double>(j) / stride);
-        x.psi = WrapAngle(from.psi + dpsi * j / stride);
-        if (m.policy.body_fixed_sensor) x.phi = x.psi;
-        else if (d.norm() > 1e-12) x.phi = std::atan2(d.y(), d.x());
-        states.push_back(x);
-        ++t;
-        if (world.GoalReached(x.position) || t >= max_steps) {
-          done = true;
-          break;
-        }
-      }
-      ObservationFrame frame;
-      frame.state = states.back();
-      frame.goal = world.goal;
-      NoticeObstacles(world, detection, detection_draws, trajectory, t, t * h, frame.state,
-                      frame.detected);
-      history.push_back(std::move(frame));
-      if (static_cast<int>(history.size()) > keep) history.erase(history.begin());
-    }
-  }
-  if (decisions) *decisions += decision;
-  return states;
+  Rollout rollout(world, detection, policy.model(), h, max_steps, seed, trajectory);
+  std::vector<float> normals, actions;
+  Rollout* const active[] = {&rollout};
+  while (!rollout.done()) Advance(active, policy, normals, actions);
+  if (decisions) *decisions += rollout.decisions();
+  return std::move(rollout.states());
 }
 
 TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentState> states,
@@ -112,6 +158,8 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   if (options.trajectories < 1)
     throw std::invalid_argument("trajectories = " + std::to_string(options.trajectories) +
                                 "; must be >= 1");
+  if (options.batch < 1)
+    throw std::invalid_argument("batch = " + std::to_string(options.batch) + "; must be >= 1");
   const AgentModel reference = PaperAgentModel();
   const std::vector<double> params = ParametersFromMap(reference, scenario.truth);
   const auto detection = reference.observation->Bind(params);
@@ -126,17 +174,13 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   out.frechet.resize(n);
   out.frechet_floor_at_goal.resize(n);
   if (options.keep_trajectories) out.learned_trajectories.resize(n);
-  std::atomic<size_t> done{0}, decisions{0};
-  std::mutex progress_mutex;
+  std::atomic<size_t> done{0}, decisions{0}, next{0};
+  std::mutex mutex;  // progress and errors
+  std::exception_ptr error;
+  size_t error_index = std::numeric_limits<size_t>::max();
+  std::atomic<bool> failed{false};
   const auto started = std::chrono::steady_clock::now();
-  internal::ParallelFor(n, options.threads, [&](size_t i) {
-    DiffusionPolicy worker(policy);  // its own scratch buffers; the copy is cheap
-    const World world = DrawLayout(scenario, options.seed, static_cast<uint32_t>(i));
-    size_t count = 0;
-    const std::vector<AgentState> a = RolloutTrajectory(
-        world, *detection, worker, scenario.h, scenario.max_steps, options.seed,
-        static_cast<uint32_t>(i), &count);
-    decisions += count;
+  auto finish = [&](size_t i, const World& world, const std::vector<AgentState>& a) {
     const std::vector<AgentState> b = SimulateTrajectory(world, reference, params, spec,
                                                          options.seed, static_cast<uint32_t>(i));
     std::vector<Vec2> pa, pb;
@@ -151,10 +195,63 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
     if (options.keep_trajectories) out.learned_trajectories[i] = Trajectory{world, a};
     const size_t finished = ++done;
     if (options.progress) {
-      std::lock_guard<std::mutex> lock(progress_mutex);
+      std::lock_guard<std::mutex> lock(mutex);
       options.progress(finished, n);
     }
-  });
+  };
+  // Each thread keeps up to options.batch roll-outs going and plans for them as one
+  // batch, taking the next layout whenever one ends. Which thread runs a layout, and
+  // beside which others, changes no bit of it.
+  const int threads = internal::ResolveThreads(options.threads);
+#pragma omp parallel num_threads(threads) if (threads > 1 && n > 1)
+  {
+    struct Slot {
+      size_t index;
+      std::unique_ptr<World> world;
+      std::unique_ptr<Rollout> rollout;
+    };
+    std::vector<Slot> slots;
+    try {
+      DiffusionPolicy worker(policy);  // its own scratch buffers; the copy is cheap
+      std::vector<float> normals, actions;
+      std::vector<Rollout*> active;
+      while (!failed) {
+        while (slots.size() < static_cast<size_t>(options.batch)) {
+          const size_t i = next++;
+          if (i >= n) break;
+          auto world = std::make_unique<World>(
+              DrawLayout(scenario, options.seed, static_cast<uint32_t>(i)));
+          auto rollout = std::make_unique<Rollout>(*world, *detection, policy.model(),
+                                                   scenario.h, scenario.max_steps,
+                                                   options.seed, static_cast<uint32_t>(i));
+          slots.push_back({i, std::move(world), std::move(rollout)});
+        }
+        if (slots.empty()) break;
+        active.clear();
+        for (const Slot& slot : slots) active.push_back(slot.rollout.get());
+        Advance(active, worker, normals, actions);
+        for (size_t k = 0; k < slots.size();) {
+          if (!slots[k].rollout->done()) {
+            ++k;
+            continue;
+          }
+          decisions += slots[k].rollout->decisions();
+          finish(slots[k].index, *slots[k].world, slots[k].rollout->states());
+          slots.erase(slots.begin() + static_cast<std::ptrdiff_t>(k));
+        }
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex);
+      size_t first = std::numeric_limits<size_t>::max();
+      for (const Slot& slot : slots) first = std::min(first, slot.index);
+      if (first <= error_index) {
+        error_index = first;
+        error = std::current_exception();
+      }
+      failed = true;
+    }
+  }
+  if (error) std::rethrow_exception(error);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   out.decisions_per_second = static_cast<double>(decisions) / seconds;

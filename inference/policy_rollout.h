@@ -9,7 +9,8 @@
 // addressed by (seed, trajectory, step, obstacle)), so the policy sees only what its
 // observation model lets it see. It stops at the goal or after max_steps steps.
 // The diffusion noise comes from RandomStream(seed, kPolicy) at (trajectory, decision,
-// index): a roll-out is a pure function of its seed, whatever the thread count.
+// index): a roll-out is a pure function of its seed, whatever the thread count and
+// whatever roll-outs share its batch.
 //
 // Metrics per roll-out: reached the goal; collided (some step has an obstacle centre
 // nearer than its radius plus agent_radius); proximity rate (fraction of steps within
@@ -39,6 +40,10 @@ struct RolloutOptions {
   double agent_radius = 0.0;    // collision: centre distance < obstacle radius + this
   double proximity_radius = 20.0;
   int threads = 0;              // 0: all hardware threads
+  // Roll-outs a thread runs side by side, planning their decisions as one batch
+  // (DiffusionPolicy::PlanBatch): the network's weights are then read once a batch
+  // instead of once a roll-out. Changes no result, only the speed.
+  int batch = 8;
   bool keep_trajectories = false;  // fill PolicyComparison::learned_trajectories
   std::function<void(size_t, size_t)> progress;
 };

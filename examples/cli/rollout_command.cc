@@ -15,7 +15,7 @@ namespace glimpse::cli {
 void AddRolloutCommand(CLI::App& app) {
   struct Args {
     std::string model, scenario = "paper-policy", sampler, out;
-    int trajectories = 100, threads = 0, executed = 0;
+    int trajectories = 100, threads = 0, executed = 0, batch = 8;
     double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
     uint64_t seed = 1000;
@@ -39,6 +39,9 @@ void AddRolloutCommand(CLI::App& app) {
                   "actions executed per decision (default: the model's)");
   cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
   cmd->add_option("--threads", args->threads, "threads (default: all)");
+  cmd->add_option("--batch", args->batch,
+                  "roll-outs a thread plans for as one batch; changes no result, only the "
+                  "speed (default 8)");
   cmd->add_option("--out", args->out,
                   "also write the learned roll-outs as a dataset folder (the reference's: "
                   "glimpse simulate with the same --seed)");
@@ -55,6 +58,8 @@ void AddRolloutCommand(CLI::App& app) {
     if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
     if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
+    if (args->batch < 1)
+      throw std::invalid_argument("--batch = " + std::to_string(args->batch) + "; must be >= 1");
     // Fail before the work, not after it.
     if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
     const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
@@ -64,6 +69,7 @@ void AddRolloutCommand(CLI::App& app) {
     options.trajectories = args->trajectories;
     options.agent_radius = args->agent_radius;
     options.threads = args->threads;
+    options.batch = args->batch;
     options.keep_trajectories = !args->out.empty();
     options.progress = [](size_t d, size_t total) { Progress("rollout", d, total); };
     const PolicyComparison c = CompareWithReference(scenario, policy, options);

@@ -40,28 +40,47 @@ DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sample
 
 void DiffusionPolicy::Plan(std::span<const ObservationFrame> history,
                            std::span<const float> normals, std::span<float> actions) {
-  const size_t n = static_cast<size_t>(ActionsSize());
-  if (actions.size() != n || normals.size() != static_cast<size_t>(NormalsPerDecision()))
+  const std::span<const ObservationFrame> one[] = {history};
+  PlanBatch(one, normals, actions);
+}
+
+void DiffusionPolicy::PlanBatch(std::span<const std::span<const ObservationFrame>> histories,
+                                std::span<const float> normals, std::span<float> actions) {
+  const size_t n = static_cast<size_t>(ActionsSize()), count = histories.size();
+  const size_t per_decision = static_cast<size_t>(NormalsPerDecision());
+  if (count == 0 || actions.size() != count * n || normals.size() != count * per_decision)
     throw std::invalid_argument("DiffusionPolicy::Plan: need " + std::to_string(n) +
-                                " actions and " + std::to_string(NormalsPerDecision()) +
-                                " normal draws");
-  EncodeHistory(history, model_->observation, cond_);
-  net_.SetCondition(cond_);
-  // At temperature 1 the draws are used as they are (no copy, the same bits).
-  auto draws = [&](size_t k) -> std::span<const float> {
-    const std::span<const float> z = normals.subspan(k * n, n);
+                                " actions and " + std::to_string(per_decision) +
+                                " normal draws a decision, for at least one decision");
+  const size_t dim = static_cast<size_t>(model_->unet.cond_dim);
+  cond_.resize(count * dim);
+  eps_.resize(count * n);
+  for (size_t i = 0; i < count; ++i)
+    EncodeHistory(histories[i], model_->observation, std::span(cond_).subspan(i * dim, dim));
+  net_.SetConditions(cond_, static_cast<int>(count));
+  // Decision i's k-th draws. At temperature 1 they are used as they are (no copy, the
+  // same bits).
+  auto draws = [&](size_t i, size_t k) -> std::span<const float> {
+    const std::span<const float> z = normals.subspan(i * per_decision + k * n, n);
     if (temperature_ == 1.0f) return z;
-    for (size_t i = 0; i < n; ++i) scaled_[i] = temperature_ * z[i];
+    for (size_t j = 0; j < n; ++j) scaled_[j] = temperature_ * z[j];
     return scaled_;
   };
-  const std::span<const float> start = draws(0);
-  std::copy(start.begin(), start.end(), actions.begin());
+  for (size_t i = 0; i < count; ++i) {
+    const std::span<const float> start = draws(i, 0);
+    std::copy(start.begin(), start.end(), actions.begin() + i * n);
+  }
   for (size_t j = 0; j < plan_.size(); ++j) {
     net_.PredictNoise(plan_[j].t, actions, eps_);
-    schedule_.Apply(plan_[j], eps_, actions, draws(j + 1));
+    for (size_t i = 0; i < count; ++i)
+      schedule_.Apply(plan_[j], std::span(eps_).subspan(i * n, n), actions.subspan(i * n, n),
+                      draws(i, j + 1));
   }
-  model_->normalizer.Unnormalize(actions);
-  ActionsToWorld(model_->observation, history.back().state, actions);
+  for (size_t i = 0; i < count; ++i) {
+    const std::span<float> a = actions.subspan(i * n, n);
+    model_->normalizer.Unnormalize(a);
+    ActionsToWorld(model_->observation, histories[i].back().state, a);
+  }
 }
 
 }  // namespace glimpse

@@ -52,6 +52,13 @@ class DiffusionPolicy {
   void Plan(std::span<const ObservationFrame> history, std::span<const float> normals,
             std::span<float> actions);
 
+  // Several decisions at once (one a roll-out, say), decision i from histories[i]:
+  // normals holds NormalsPerDecision() floats a decision and actions ActionsSize(),
+  // decision after decision. The network runs them as one batch, which reads its
+  // weights once for all of them; each decision gets the same bits as Plan alone.
+  void PlanBatch(std::span<const std::span<const ObservationFrame>> histories,
+                 std::span<const float> normals, std::span<float> actions);
+
  private:
   std::shared_ptr<const DiffusionModel> model_;
   NoiseSchedule schedule_;

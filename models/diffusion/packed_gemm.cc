@@ -10,9 +10,14 @@ namespace {
 
 // Where one call's rows read: output row l, tap j is x + (stride l - pad + j) channels,
 // valid when that input row is in [0, length). A plain GEMM is one tap of depth floats.
+// A batch stacks `samples` such problems of `rows` output rows each, sample b reading
+// x + b x_sample and writing y + b y_sample; tiles run over all samples' rows, so a
+// panel of weights is read from memory once for the whole batch.
 struct Geometry {
   const float* x;
   int ldx, channels, taps, stride, pad, length;
+  int rows;  // output rows per sample
+  std::ptrdiff_t x_sample, y_sample;
 };
 
 // Rows [0, rows <= R) of y against one panel of 16 outputs, of which `width` are real,
@@ -22,20 +27,25 @@ struct Geometry {
 // rows (a bit mask) that read real input there: the accumulators stay in registers.
 template <int kLanes, int R>
 [[gnu::always_inline]] inline void Tile(const float* w, const float* bias,
-                                        const Geometry& g, int l0, int rows, float* y,
+                                        const Geometry& g, int g0, int count, float* y,
                                         int ldy, int width, bool accumulate) {
   // Declared here, not passed as a template argument, which would drop the alignment
   // (aligned(4): loads and stores need no alignment; GCC's vector types alias floats).
   typedef float V __attribute__((vector_size(4 * kLanes), aligned(4)));
   constexpr int kVectors = 16 / kLanes;
   const float* xr[R];
+  float* yr[R];
+  int local[R];  // each row's index within its sample
   V acc[R][kVectors];
   for (int r = 0; r < R; ++r) {
-    // The window start, dereferenced only at taps valid for row r; rows past `rows`
-    // repeat the last one, so no pointer leaves the caller's buffer.
-    const std::ptrdiff_t start = std::ptrdiff_t(l0 + std::min(r, rows - 1)) * g.ldx -
+    // Rows past `count` repeat the last one, so no pointer leaves the caller's buffer.
+    const int row = g0 + std::min(r, count - 1), sample = row / g.rows;
+    local[r] = row - sample * g.rows;
+    // The window start, dereferenced only at taps valid for row r.
+    const std::ptrdiff_t start = sample * g.x_sample + std::ptrdiff_t(local[r]) * g.ldx -
                                  std::ptrdiff_t(g.pad) * g.channels;
     xr[r] = g.x + start;
+    yr[r] = y + sample * g.y_sample + std::ptrdiff_t(local[r]) * ldy;
     for (int v = 0; v < kVectors; ++v)
       acc[r][v] = *reinterpret_cast<const V*>(bias + v * kLanes);
   }
@@ -49,8 +59,8 @@ template <int kLanes, int R>
   };
   for (int j = 0; j < g.taps; ++j) {
     unsigned mask = 0;
-    for (int r = 0; r < rows; ++r) {
-      const int row = (l0 + r) * g.stride - g.pad + j;
+    for (int r = 0; r < count; ++r) {
+      const int row = local[r] * g.stride - g.pad + j;
       if (row >= 0 && row < g.length) mask |= 1u << r;
     }
     const int begin = j * g.channels, end = begin + g.channels;
@@ -58,8 +68,8 @@ template <int kLanes, int R>
       ((mask == kMasks ? segment.template operator()<kMasks>(begin, end) : void()), ...);
     }(std::make_integer_sequence<unsigned, (1u << R)>{});
   }
-  for (int r = 0; r < rows; ++r) {
-    float out[16], *row = y + r * ldy;
+  for (int r = 0; r < count; ++r) {
+    float out[16], *row = yr[r];
     for (int v = 0; v < kVectors; ++v)
       *reinterpret_cast<V*>(out + v * kLanes) = acc[r][v];
     for (int o = 0; o < width; ++o) row[o] = (accumulate ? row[o] : 0.0f) + out[o];
@@ -68,13 +78,12 @@ template <int kLanes, int R>
 
 template <int kLanes, int R>
 [[gnu::always_inline]] inline void Gemm(const PackedGemm& p, const Geometry& g,
-                                        int rows, float* y, int ldy, bool accumulate) {
+                                        int total, float* y, int ldy, bool accumulate) {
   for (int panel = 0; panel * 16 < p.out; ++panel)
-    for (int l = 0; l < rows; l += R)
+    for (int row = 0; row < total; row += R)
       Tile<kLanes, R>(p.panels.data() + size_t(panel) * p.depth * 16,
-                      p.bias.data() + panel * 16, g, l, std::min(R, rows - l),
-                      y + l * ldy + panel * 16, ldy, std::min(16, p.out - panel * 16),
-                      accumulate);
+                      p.bias.data() + panel * 16, g, row, std::min(R, total - row),
+                      y + panel * 16, ldy, std::min(16, p.out - panel * 16), accumulate);
 }
 
 #if defined(__x86_64__)
@@ -93,8 +102,10 @@ __attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& p, const Geo
 }
 #endif
 
-void Run(const PackedGemm& p, const Geometry& g, int rows, float* y, int ldy,
+void Run(const PackedGemm& p, const Geometry& g, int samples, float* y, int ldy,
          bool accumulate) {
+  if (g.rows <= 0 || samples <= 0) return;
+  const int rows = g.rows * samples;
 #if defined(__x86_64__)
   static const bool avx512 =
       (__builtin_cpu_init(), __builtin_cpu_supports("avx512f")) && CpuHasAvx2Fma();
@@ -130,16 +141,17 @@ bool CpuHasAvx2Fma() {
 }
 
 void PackedGemm::Apply(const float* x, int ldx, int rows, float* y, int ldy,
-                       bool accumulate) const {
-  Run(*this, {x, ldx, depth, 1, 0, 0, INT_MAX}, rows, y, ldy, accumulate);
+                       bool accumulate, const Batch& batch) const {
+  Run(*this, {x, ldx, depth, 1, 0, 0, INT_MAX, rows, batch.x_stride, batch.y_stride},
+      batch.samples, y, ldy, accumulate);
 }
 
 void PackedGemm::ApplyWindow(const float* x, const Window& window, int rows, float* y,
-                             int ldy, bool accumulate) const {
+                             int ldy, bool accumulate, const Batch& batch) const {
   Run(*this,
       {x, window.stride * window.channels, window.channels, depth / window.channels,
-       window.stride, window.pad, window.length},
-      rows, y, ldy, accumulate);
+       window.stride, window.pad, window.length, rows, batch.x_stride, batch.y_stride},
+      batch.samples, y, ldy, accumulate);
 }
 
 PackedGemm PackConv1d(std::span<const float> w, std::span<const float> b, int in, int k) {

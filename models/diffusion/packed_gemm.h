@@ -16,10 +16,20 @@
 //                    L, y, out);                               // y [L, out]
 #pragma once
 
+#include <cstddef>
 #include <span>
 #include <vector>
 
 namespace glimpse::internal {
+
+// `samples` independent problems of the same shape, sample b reading x + b x_stride and
+// writing y + b y_stride (floats). Tiles run over the rows of all samples, so the
+// weights are read from memory once for the whole batch, where separate calls would
+// stream them once a sample; each output row gets the same bits either way.
+struct GemmBatch {
+  int samples = 1;
+  std::ptrdiff_t x_stride = 0, y_stride = 0;
+};
 
 struct PackedGemm {
   static constexpr int kPanel = 16;
@@ -43,15 +53,17 @@ struct PackedGemm {
     int length = 0;    // input rows
   };
 
+  using Batch = GemmBatch;
+
   // y[l ldy + o] = b[o] + sum_kk x[l ldx + kk] W[o, kk] for l < rows, o < out; with
   // accumulate, adds that to y instead. x rows may overlap (ldx < depth).
-  void Apply(const float* x, int ldx, int rows, float* y, int ldy,
-             bool accumulate = false) const;
+  void Apply(const float* x, int ldx, int rows, float* y, int ldy, bool accumulate = false,
+             const Batch& batch = {}) const;
 
   // The same with row l's input at x + (stride l - pad) channels, its taps outside the
   // window's length taken as zero without reading them; x points at input row 0.
   void ApplyWindow(const float* x, const Window& window, int rows, float* y, int ldy,
-                   bool accumulate = false) const;
+                   bool accumulate = false, const Batch& batch = {}) const;
 };
 
 // Conv1d weight w [out, in, k] as W[o, j in + i] = w[o, i, j]: then output l of a

@@ -200,26 +200,49 @@ Block GetBlock(const TensorMap& w, const UnetConfig& config, const std::string& 
 
 struct UnetForward::Impl {
   std::shared_ptr<const internal::Network> net;
-  std::vector<Eigen::VectorXf> film_obs;  // per block: W_o Mish(obs), [2 out]
-  // Cross-attention, per block: the folded attention (internal::Attention) as two
-  // packed GEMMs over the heads x (1 + cond_tokens) memory columns, column h (n + 1) + j
-  // for head h, token j. scores: [columns, b], the weights u_hj and biases c_hj; mix:
-  // [b, columns], the vw_hj and b_out. Token 0's entries are written for t by each
-  // RunBlock, the others by SetCondition.
+  int samples = 1;  // the batch of the last SetConditions
+  // Per sample and block (index sample * blocks + block): W_o Mish(obs), [2 out].
+  std::vector<Eigen::VectorXf> film_obs;
+  // Cross-attention, per sample and block: the folded attention (internal::Attention)
+  // as two packed GEMMs over the heads x (1 + cond_tokens) memory columns, column
+  // h (n + 1) + j for head h, token j. scores: [columns, b], the weights u_hj and biases
+  // c_hj; mix: [b, columns], the vw_hj and b_out. Token 0's entries are written for t
+  // by each RunBlock, the others by SetConditions.
   std::vector<internal::PackedGemm> scores, mix;
   bool condition_set = false;
-  // Signals [length, channels] start `margin` floats into their buffer, so that a
-  // window's start pointer (x - pad channels) stays inside it; padding is never read.
-  size_t margin = 0;
+  // Signals [length, channels] of sample b start margin + b stride floats into their
+  // buffer: a window's start pointer (x - pad channels) stays inside the buffer, and
+  // the gap of `margin` floats between samples is never read (padding is skipped).
+  size_t margin = 0, stride = 0;
   std::vector<float> a, b, h, cat, film, mish_obs;
   std::vector<float> attention;  // cross-attention: [length, columns] scores, weights
   std::vector<std::vector<float>> skips;
 
-  static float* D(std::vector<float>& v, size_t margin) { return v.data() + margin; }
+  float* D(std::vector<float>& v) const { return v.data() + margin; }
+  internal::PackedGemm::Batch Batch() const {
+    return {samples, std::ptrdiff_t(stride), std::ptrdiff_t(stride)};
+  }
+  size_t blocks() const { return net->blocks.size(); }
 
-  // The observation tokens' entries of every block's scores and mix (allocates a few
-  // small matrices: once a decision, not in PredictNoise).
-  void SetMemory(std::span<const float> observation) {
+  // Buffers and per-sample terms for `count` samples (grows, never shrinks).
+  void Reserve(int count) {
+    const size_t size = margin + size_t(count) * stride;
+    if (a.size() >= size) return;
+    for (auto* v : {&a, &b, &h, &cat}) v->resize(size, 0.0f);
+    for (auto& v : skips) v.resize(size, 0.0f);
+    const size_t old = film_obs.empty() ? scores.size() : film_obs.size();
+    for (size_t i = old; i < size_t(count) * blocks(); ++i) {
+      if (!film_obs.empty()) film_obs.push_back(film_obs[i % blocks()]);
+      if (!scores.empty()) {
+        scores.push_back(scores[i % blocks()]);
+        mix.push_back(mix[i % blocks()]);
+      }
+    }
+  }
+
+  // The observation tokens' entries of every block's scores and mix for one sample
+  // (allocates a few small matrices: once a decision, not in PredictNoise).
+  void SetMemory(int sample, std::span<const float> observation) {
     const UnetConfig& config = net->config;
     if (config.cond_dim == 0) return;
     const int n = config.cond_tokens, chunk = config.cond_dim / n;
@@ -228,9 +251,10 @@ struct UnetForward::Impl {
     m.rowwise() += net->token_obs_b;
     m += net->token_position;
     internal::RowMatrixXf u, c, vw;
-    for (size_t index = 0; index < scores.size(); ++index) {
-      const internal::Attention& at = net->blocks[index].attention;
+    for (size_t block = 0; block < blocks(); ++block) {
+      const internal::Attention& at = net->blocks[block].attention;
       internal::AttentionTerms(at, m, u, c, vw);
+      const size_t index = sample * blocks() + block;
       const int b = mix[index].out;
       for (int h = 0; h < at.heads; ++h)
         for (int j = 0; j < n; ++j) {
@@ -242,11 +266,11 @@ struct UnetForward::Impl {
     }
   }
 
-  // hidden [length, b] += Attention(hidden, m) of block `index` at step t.
-  void Attend(int index, int t, float* hidden, int length) {
-    const internal::Attention& at = net->blocks[index].attention;
-    internal::PackedGemm& score = scores[index];
-    internal::PackedGemm& mixer = mix[index];
+  // hidden [length, b] += Attention(hidden, m) of block `block`, one sample, at step t.
+  void Attend(int block, int sample, int t, float* hidden, int length) {
+    const internal::Attention& at = net->blocks[block].attention;
+    internal::PackedGemm& score = scores[sample * blocks() + block];
+    internal::PackedGemm& mixer = mix[sample * blocks() + block];
     const int b = mixer.out, tokens = score.out / at.heads;
     const float* u = at.step_u.row(t).data();
     const float* vw = at.step_vw.row(t).data();
@@ -270,34 +294,40 @@ struct UnetForward::Impl {
     mixer.Apply(w, score.out, length, hidden, b, /*accumulate=*/true);
   }
 
-  // out [length, block.out] = ResidualBlock(x [length, block.in]); uses h and film.
+  // out [length, block.out] = ResidualBlock(x [length, block.in]) for every sample;
+  // uses h and film.
   void RunBlock(int index, int t, float* x, int length, float* out) {
     const internal::Block& block = net->blocks[index];
     const int in = block.in, b = block.out, pad = net->config.kernel_size / 2;
     const int groups = net->config.groups;
     const size_t n = size_t(b) * length;
-    float* hidden = D(h, margin);
-    block.conv0.ApplyWindow(x, {in, 1, pad, length}, length, hidden, b);
-    internal::GroupNorm(groups, length, block.norm0.gamma, block.norm0.beta, {hidden, n});
-    internal::Mish({hidden, n});
-    if (net->config.conditioning == UnetConditioning::kCrossAttention) {
-      Attend(index, t, hidden, length);
-    } else {
+    float* hidden = D(h);
+    block.conv0.ApplyWindow(x, {in, 1, pad, length}, length, hidden, b, false, Batch());
+    for (int sample = 0; sample < samples; ++sample) {
+      float* hs = hidden + sample * stride;
+      internal::GroupNorm(groups, length, block.norm0.gamma, block.norm0.beta, {hs, n});
+      internal::Mish({hs, n});
+      if (net->config.conditioning == UnetConditioning::kCrossAttention) {
+        Attend(index, sample, t, hs, length);
+        continue;
+      }
       const float* step = block.film_step.row(t).data();
-      const float* obs = film_obs[index].data();
+      const float* obs = film_obs[sample * blocks() + index].data();
       for (int c = 0; c < 2 * b; ++c) film[c] = step[c] + obs[c];
       for (int l = 0; l < length; ++l)
-        for (int c = 0; c < b; ++c)
-          hidden[l * b + c] = hidden[l * b + c] * film[c] + film[b + c];
+        for (int c = 0; c < b; ++c) hs[l * b + c] = hs[l * b + c] * film[c] + film[b + c];
     }
-    block.conv1.ApplyWindow(hidden, {b, 1, pad, length}, length, out, b);
-    internal::GroupNorm(groups, length, block.norm1.gamma, block.norm1.beta, {out, n});
-    internal::Mish({out, n});
-    if (in != b) {
-      block.residual.Apply(x, in, length, out, b, /*accumulate=*/true);
-    } else {
-      for (size_t i = 0; i < n; ++i) out[i] += x[i];
+    block.conv1.ApplyWindow(hidden, {b, 1, pad, length}, length, out, b, false, Batch());
+    for (int sample = 0; sample < samples; ++sample) {
+      float* os = out + sample * stride;
+      internal::GroupNorm(groups, length, block.norm1.gamma, block.norm1.beta, {os, n});
+      internal::Mish({os, n});
+      if (in == b) {
+        const float* xs = x + sample * stride;
+        for (size_t i = 0; i < n; ++i) os[i] += xs[i];
+      }
     }
+    if (in != b) block.residual.Apply(x, in, length, out, b, /*accumulate=*/true, Batch());
   }
 };
 
@@ -378,15 +408,15 @@ UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
                                            std::span<const float>(b.attention.out_b.data(), b.out),
                                            columns, 1));
     } else {
-      m.film_obs.push_back(Eigen::VectorXf::Zero(2 * b.out));
+      m.film_obs.push_back(Eigen::VectorXf::Zero(2 * b.out));  // sample 0
     }
     max_channels = std::max({max_channels, b.in, b.out});
   }
   if (attention) m.attention.assign(size_t(config.horizon) * config.attention_heads * tokens, 0);
   m.margin = size_t(std::max(config.kernel_size / 2, 1)) * max_channels;
-  const size_t size = 2 * m.margin + size_t(max_channels) * config.horizon;
-  for (auto* v : {&m.a, &m.b, &m.h, &m.cat}) v->assign(size, 0.0f);
-  m.skips.assign(levels, std::vector<float>(size, 0.0f));
+  m.stride = m.margin + size_t(max_channels) * config.horizon;
+  m.skips.resize(levels);
+  m.Reserve(1);
   m.film.assign(2 * max_channels, 0.0f);
   m.mish_obs.assign(config.cond_dim, 0.0f);
 }
@@ -404,23 +434,42 @@ UnetForward::~UnetForward() = default;
 const UnetConfig& UnetForward::config() const { return impl_->net->config; }
 
 void UnetForward::SetCondition(std::span<const float> observation) {
-  const UnetConfig& config = impl_->net->config;
-  if (static_cast<int>(observation.size()) != config.cond_dim)
+  const int cond_dim = impl_->net->config.cond_dim;
+  if (static_cast<int>(observation.size()) != cond_dim)
     throw internal::Error("UnetForward::SetCondition: observation has ",
-                          observation.size(), " entries; cond_dim = ", config.cond_dim);
-  if (config.conditioning == UnetConditioning::kCrossAttention) {
-    impl_->SetMemory(observation);
-    impl_->condition_set = true;
-    return;
-  }
-  std::copy(observation.begin(), observation.end(), impl_->mish_obs.begin());
-  internal::Mish(impl_->mish_obs);
-  const Eigen::Map<const Eigen::VectorXf> mish_obs(impl_->mish_obs.data(),
-                                                   config.cond_dim);
-  for (size_t b = 0; b < impl_->film_obs.size(); ++b)
-    impl_->film_obs[b].noalias() = impl_->net->blocks[b].film_obs_w * mish_obs;
-  impl_->condition_set = true;
+                          observation.size(), " entries; cond_dim = ", cond_dim);
+  SetConditions(observation, 1);
 }
+
+void UnetForward::SetConditions(std::span<const float> observations, int samples) {
+  Impl& m = *impl_;
+  const UnetConfig& config = m.net->config;
+  if (samples < 1)
+    throw internal::Error("UnetForward::SetConditions: samples = ", samples,
+                          "; must be >= 1");
+  if (observations.size() != size_t(samples) * config.cond_dim)
+    throw internal::Error("UnetForward::SetConditions: observations have ",
+                          observations.size(), " entries; ", samples,
+                          " samples x cond_dim = ", size_t(samples) * config.cond_dim);
+  m.Reserve(samples);
+  m.samples = samples;
+  const size_t dim = config.cond_dim;
+  for (int sample = 0; sample < samples; ++sample) {
+    const std::span<const float> observation = observations.subspan(sample * dim, dim);
+    if (config.conditioning == UnetConditioning::kCrossAttention) {
+      m.SetMemory(sample, observation);
+      continue;
+    }
+    std::copy(observation.begin(), observation.end(), m.mish_obs.begin());
+    internal::Mish(m.mish_obs);
+    const Eigen::Map<const Eigen::VectorXf> mish_obs(m.mish_obs.data(), config.cond_dim);
+    for (size_t b = 0; b < m.blocks(); ++b)
+      m.film_obs[sample * m.blocks() + b].noalias() = m.net->blocks[b].film_obs_w * mish_obs;
+  }
+  m.condition_set = true;
+}
+
+int UnetForward::samples() const { return impl_->samples; }
 
 void UnetForward::PredictNoise(int t, std::span<const float> x, std::span<float> eps) {
   Impl& m = *impl_;
@@ -428,54 +477,65 @@ void UnetForward::PredictNoise(int t, std::span<const float> x, std::span<float>
   const UnetConfig& config = net.config;
   const std::vector<int>& d = config.down_dims;
   const int levels = static_cast<int>(d.size()), horizon = config.horizon;
-  const size_t n = size_t(config.action_dim) * horizon;
-  if (x.size() != n || eps.size() != n)
+  const size_t n = size_t(config.action_dim) * horizon, total = n * m.samples;
+  if (x.size() != total || eps.size() != total)
     throw internal::Error("UnetForward::PredictNoise: x has ", x.size(), " and eps ",
-                          eps.size(), " entries; horizon * action_dim = ", n);
+                          eps.size(), " entries; samples x horizon x action_dim = ", total);
   if (t < 0 || t >= kNumTrainSteps)
     throw internal::Error("UnetForward::PredictNoise: t = ", t, "; must be in [0, ",
                           kNumTrainSteps, ")");
   if (config.cond_dim > 0 && !m.condition_set)
     throw std::logic_error("UnetForward::PredictNoise: call SetCondition first");
 
-  float* cur = Impl::D(m.a, m.margin);
-  float* next = Impl::D(m.b, m.margin);
-  std::copy(x.begin(), x.end(), cur);
+  const internal::PackedGemm::Batch batch = m.Batch();
+  float* cur = m.D(m.a);
+  float* next = m.D(m.b);
+  for (int sample = 0; sample < m.samples; ++sample)
+    std::copy_n(x.data() + sample * n, n, cur + sample * m.stride);
   int length = horizon, index = 0;
   for (int i = 0; i < levels; ++i) {
-    float* skip = Impl::D(m.skips[i], m.margin);
+    float* skip = m.D(m.skips[i]);
     m.RunBlock(index++, t, cur, length, next);
     m.RunBlock(index++, t, next, length, skip);
     if (i < levels - 1) {  // window of output l: rows 2l - 1 .. 2l + 1
-      net.downsample[i].ApplyWindow(skip, {d[i], 2, 1, length}, length / 2, cur, d[i]);
+      net.downsample[i].ApplyWindow(skip, {d[i], 2, 1, length}, length / 2, cur, d[i],
+                                    false, batch);
       length /= 2;
     }
   }
-  m.RunBlock(index++, t, Impl::D(m.skips.back(), m.margin), length, next);
+  m.RunBlock(index++, t, m.D(m.skips.back()), length, next);
   m.RunBlock(index++, t, next, length, cur);
-  float* cat = Impl::D(m.cat, m.margin);
+  float* cat = m.D(m.cat);
   for (int ind = 0; ind < levels - 1; ++ind) {
     const int i = levels - 2 - ind, c = d[i + 1];  // cur and the skip: [length, c]
-    const float* skip = Impl::D(m.skips[i + 1], m.margin);
-    for (int l = 0; l < length; ++l) {
-      std::copy_n(cur + l * c, c, cat + 2 * l * c);
-      std::copy_n(skip + l * c, c, cat + (2 * l + 1) * c);
+    const float* skip = m.D(m.skips[i + 1]);
+    for (int sample = 0; sample < m.samples; ++sample) {
+      const size_t o = sample * m.stride;
+      for (int l = 0; l < length; ++l) {
+        std::copy_n(cur + o + l * c, c, cat + o + 2 * l * c);
+        std::copy_n(skip + o + l * c, c, cat + o + (2 * l + 1) * c);
+      }
     }
     m.RunBlock(index++, t, cat, length, next);
     m.RunBlock(index++, t, next, length, cur);
-    net.upsample[2 * ind].ApplyWindow(cur, {d[i], 1, 1, length}, length, next, 2 * d[i]);
+    net.upsample[2 * ind].ApplyWindow(cur, {d[i], 1, 1, length}, length, next, 2 * d[i],
+                                      false, batch);
     net.upsample[2 * ind + 1].ApplyWindow(cur, {d[i], 1, 0, length}, length, next + d[i],
-                                          2 * d[i]);
+                                          2 * d[i], false, batch);
     std::swap(cur, next);
     length *= 2;
   }
   const int pad = config.kernel_size / 2;
-  const std::span<float> features(next, size_t(d[0]) * horizon);
-  net.final_conv.ApplyWindow(cur, {d[0], 1, pad, horizon}, horizon, next, d[0]);
-  internal::GroupNorm(config.groups, horizon, net.final_norm.gamma, net.final_norm.beta,
-                      features);
-  internal::Mish(features);
-  net.final_out.Apply(next, d[0], horizon, eps.data(), config.action_dim);
+  net.final_conv.ApplyWindow(cur, {d[0], 1, pad, horizon}, horizon, next, d[0], false,
+                             batch);
+  for (int sample = 0; sample < m.samples; ++sample) {
+    const std::span<float> features(next + sample * m.stride, size_t(d[0]) * horizon);
+    internal::GroupNorm(config.groups, horizon, net.final_norm.gamma, net.final_norm.beta,
+                        features);
+    internal::Mish(features);
+  }
+  net.final_out.Apply(next, d[0], horizon, eps.data(), config.action_dim, false,
+                      {m.samples, std::ptrdiff_t(m.stride), std::ptrdiff_t(n)});
 }
 
 }  // namespace glimpse

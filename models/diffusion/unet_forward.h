@@ -28,6 +28,11 @@
 //     net.PredictNoise(t, x, eps);      // then the sampler's update of x from eps
 //   }
 //
+// A batch of samples (SetConditions) runs through every layer together: each GEMM reads
+// its weights once for the whole batch (packed_gemm.h) where one sample at a time would
+// stream them from memory once a sample (15 MB of convolution weights a pass at the
+// default size, about an L3 cache). Every sample gets the same bits as alone.
+//
 // An instance holds scratch buffers, so one thread uses it at a time. Copies share the
 // immutable weights and tables and are cheap: make one per thread.
 #pragma once
@@ -57,12 +62,18 @@ class UnetForward {
   UnetForward& operator=(UnetForward&&) noexcept;
   ~UnetForward();
 
-  // Fixes the observation conditioning (config.cond_dim floats) for the following
-  // PredictNoise calls; throws std::invalid_argument on a wrong length.
+  // Fixes the observation conditioning (config.cond_dim floats) of a batch of one for
+  // the following PredictNoise calls; throws std::invalid_argument on a wrong length.
   void SetCondition(std::span<const float> observation);
 
-  // eps = network(x, t, condition); x and eps are horizon * action_dim floats,
-  // row-major (horizon x action_dim), and t an integer step in [0, kNumTrainSteps).
+  // The same for a batch of `samples` >= 1: observations holds samples x cond_dim
+  // floats, sample after sample. Buffers grow to the largest batch seen.
+  void SetConditions(std::span<const float> observations, int samples);
+  int samples() const;  // of the current batch (1 before any SetConditions)
+
+  // eps = network(x, t, condition) for every sample of the batch; x and eps are
+  // samples x horizon x action_dim floats, each sample row-major (horizon x
+  // action_dim), and t an integer step in [0, kNumTrainSteps).
   // Throws std::invalid_argument on a wrong size or step, std::logic_error when
   // cond_dim > 0 and SetCondition was never called. Deterministic: the same inputs give
   // the same bits on one machine (a CPU without AVX2/FMA rounds differently).

@@ -1,10 +1,15 @@
 // MeasureTrajectory (inference/policy_rollout.h): the per-roll-out metrics on short
-// hand-made paths whose answers are counted by hand.
+// hand-made paths whose answers are counted by hand; CompareWithReference: the batch
+// and the thread count change no bit of a roll-out.
 #include "inference/policy_rollout.h"
 
 #include <gtest/gtest.h>
 
+#include <set>
 #include <vector>
+
+#include "models/diffusion/diffusion_policy.h"
+#include "test/models/diffusion/small_diffusion_model.h"
 
 namespace glimpse {
 namespace {
@@ -80,6 +85,50 @@ TEST(MeasureTrajectoryTest, AnEmptyPathHasNothingToMeasure) {
   EXPECT_FALSE(m.reached_goal);
   EXPECT_FALSE(m.left_world);
   EXPECT_EQ(m.proximity_rate, 0.0);
+}
+
+TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {
+  // A small random network on short paper-policy roll-outs, planned one at a time on
+  // one thread against batches of 3 on two threads: the same states to the bit, so the
+  // same distances and outcomes. The goal is moved near the start, so some roll-outs
+  // end early and batches run ragged and refill.
+  Scenario scenario = MakeScenario("paper-policy");
+  scenario.max_steps = 120;
+  scenario.world.goal = scenario.world.start.position + Vec2(10.0, 0.0);
+  scenario.world.goal_tolerance = 5.0;
+  DiffusionModel model = SmallDiffusionModel();
+  model.policy.executed_actions = 2;
+  const DiffusionPolicy policy(model, "ddim-4");
+  RolloutOptions one;
+  one.trajectories = 7;
+  one.threads = 1;
+  one.batch = 1;
+  one.keep_trajectories = true;
+  RolloutOptions batched = one;
+  batched.threads = 2;
+  batched.batch = 3;
+  const PolicyComparison a = CompareWithReference(scenario, policy, one);
+  const PolicyComparison b = CompareWithReference(scenario, policy, batched);
+  ASSERT_EQ(a.learned_trajectories.size(), 7u);
+  for (size_t i = 0; i < 7; ++i) {
+    const auto& sa = a.learned_trajectories[i].states;
+    const auto& sb = b.learned_trajectories[i].states;
+    ASSERT_EQ(sa.size(), sb.size()) << "layout " << i;
+    for (size_t t = 0; t < sa.size(); ++t) {
+      ASSERT_EQ(sa[t].position, sb[t].position) << "layout " << i << " step " << t;
+      ASSERT_EQ(sa[t].psi, sb[t].psi) << "layout " << i << " step " << t;
+    }
+  }
+  EXPECT_EQ(a.frechet, b.frechet);
+  std::set<size_t> lengths;
+  for (const Trajectory& t : a.learned_trajectories) lengths.insert(t.states.size());
+  EXPECT_GE(lengths.size(), 2u);  // some ended before others
+  // Not all the same path: the layouts differ.
+  EXPECT_NE(a.learned_trajectories[0].states.back().position,
+            a.learned_trajectories[1].states.back().position);
+  RolloutOptions bad = one;
+  bad.batch = 0;
+  EXPECT_THROW(CompareWithReference(scenario, policy, bad), std::invalid_argument);
 }
 
 }  // namespace

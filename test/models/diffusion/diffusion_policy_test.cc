@@ -92,6 +92,36 @@ TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
   }
 }
 
+TEST(DiffusionPolicyTest, PlanBatchGivesEachDecisionItsOwnBits) {
+  // Three decisions from different histories and draws, planned as one batch, equal
+  // the three planned alone; at a temperature below 1 too (the scaled draws).
+  for (double temperature : {1.0, 0.5}) {
+    DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, temperature);
+    std::vector<std::vector<ObservationFrame>> histories(3, History());
+    histories[1][1].state.position = Vec2(300.0, 200.0);
+    histories[1][1].detected = {{Vec2(320.0, 210.0), 10.0}};
+    histories[2][0].state.psi = 0.7;
+    histories[2][1].state.psi = 0.9;
+    const size_t per = policy.NormalsPerDecision(), n = policy.ActionsSize();
+    std::vector<float> normals;
+    for (uint32_t seed : {4u, 5u, 6u}) {
+      const std::vector<float> z = Normals(policy, seed);
+      normals.insert(normals.end(), z.begin(), z.end());
+    }
+    const std::vector<std::span<const ObservationFrame>> spans(histories.begin(),
+                                                               histories.end());
+    std::vector<float> batched(3 * n), alone(n);
+    policy.PlanBatch(spans, normals, batched);
+    for (size_t i = 0; i < 3; ++i) {
+      policy.Plan(histories[i], std::span(normals).subspan(i * per, per), alone);
+      EXPECT_TRUE(std::equal(alone.begin(), alone.end(), batched.begin() + i * n))
+          << "decision " << i << " temperature " << temperature;
+    }
+    EXPECT_FALSE(std::equal(batched.begin(), batched.begin() + n, batched.begin() + n));
+    EXPECT_THROW(policy.PlanBatch({}, {}, {}), std::invalid_argument);
+  }
+}
+
 TEST(DiffusionPolicyTest, RejectsABadTemperature) {
   for (double t : {-0.1, std::numeric_limits<double>::quiet_NaN(),
                    std::numeric_limits<double>::infinity()}) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <span>
 #include <vector>
 
 namespace glimpse::internal {
@@ -109,6 +110,53 @@ TEST(PackedGemmTest, WindowMatchesPlainLoopsOnManyShapes) {
                   << "length " << length << " k " << k << " stride " << stride << " out "
                   << out << " l " << l << " o " << o;
             }
+        }
+}
+
+TEST(PackedGemmTest, BatchGivesEverySampleItsOwnBits) {
+  // Samples laid out with NaN gaps between them (a window that read past its sample
+  // would return NaN): each sample's rows of a batched call equal, to the bit, those of
+  // a call on that sample alone, for windows, strides, partial tiles and accumulation.
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const int in = 5, gap = 13;
+  for (int length : {1, 3, 4, 6})
+    for (int k : {1, 3, 5})
+      for (int stride : {1, 2})
+        for (int samples : {1, 2, 3, 5}) {
+          const int out = 21, pad = k / 2, rows = (length + stride - 1) / stride;
+          std::vector<float> w(size_t(out) * in * k), b(out);
+          for (std::vector<float>* v : {&w, &b})
+            for (float& e : *v) e = u(rng);
+          const PackedGemm conv = PackConv1d(w, b, in, k);
+          const std::ptrdiff_t xs = std::ptrdiff_t(length) * in + gap,
+                               ys = std::ptrdiff_t(rows) * out + gap;
+          std::vector<float> x(size_t(gap + samples * xs), kNaN);
+          for (int s = 0; s < samples; ++s)
+            for (int i = 0; i < length * in; ++i) x[gap + s * xs + i] = u(rng);
+          std::vector<float> y(size_t(samples * ys), 0.25f), alone(y);
+          const PackedGemm::Window window{in, stride, pad, length};
+          for (bool accumulate : {false, true}) {
+            conv.ApplyWindow(x.data() + gap, window, rows, y.data(), out, accumulate,
+                             {samples, xs, ys});
+            for (int s = 0; s < samples; ++s)
+              conv.ApplyWindow(x.data() + gap + s * xs, window, rows, alone.data() + s * ys,
+                               out, accumulate);
+            for (int s = 0; s < samples; ++s)
+              for (int i = 0; i < rows * out; ++i)
+                ASSERT_EQ(y[s * ys + i], alone[s * ys + i])
+                    << "length " << length << " k " << k << " stride " << stride
+                    << " samples " << samples << " sample " << s << " entry " << i;
+          }
+          // The plain product over the same samples.
+          const PackedGemm dense =
+              PackConv1d(std::span(w).first(size_t(out) * in), b, in, 1);
+          const std::ptrdiff_t zs = std::ptrdiff_t(length) * out + gap;
+          std::vector<float> z(size_t(samples) * zs, 0.0f), z_alone(z);
+          dense.Apply(x.data() + gap, in, length, z.data(), out, false, {samples, xs, zs});
+          for (int s = 0; s < samples; ++s)
+            dense.Apply(x.data() + gap + s * xs, in, length, z_alone.data() + s * zs, out);
+          EXPECT_EQ(z, z_alone);
         }
 }
 

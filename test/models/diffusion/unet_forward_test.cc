@@ -384,6 +384,39 @@ void ExpectDeterministicAcrossConditionsAndCopies(const UnetConfig& config,
   EXPECT_EQ(first, copied);
 }
 
+// A batch of samples with their own conditions gives each sample the bits it gets
+// alone, at every step, also after a larger batch grew the buffers and a smaller one
+// follows.
+void ExpectBatchMatchesSamplesAlone(const UnetConfig& config, uint32_t seed) {
+  UnetForward batched(config, RandomUnetWeights(config, seed, 1.0f)), alone = batched;
+  std::mt19937 rng(seed + 2);
+  const size_t n = size_t(config.horizon) * config.action_dim, dim = config.cond_dim;
+  for (int samples : {3, 5, 2}) {
+    const std::vector<float> obs = RandomVector(int(samples * dim), rng, 1.0f),
+                             x = RandomVector(int(samples * n), rng, 1.0f);
+    batched.SetConditions(obs, samples);
+    EXPECT_EQ(batched.samples(), samples);
+    for (int t : {0, 17, 99}) {
+      std::vector<float> eps(samples * n), one(n);
+      batched.PredictNoise(t, x, eps);
+      for (int s = 0; s < samples; ++s) {
+        alone.SetCondition(std::span(obs).subspan(s * dim, dim));
+        alone.PredictNoise(t, std::span(x).subspan(s * n, n), one);
+        EXPECT_TRUE(std::equal(one.begin(), one.end(), eps.begin() + s * n))
+            << "samples " << samples << " sample " << s << " t " << t;
+      }
+    }
+  }
+}
+
+TEST(UnetForwardTest, BatchMatchesSamplesAlone) {
+  ExpectBatchMatchesSamplesAlone(SmallUnetConfig(), 11);
+}
+
+TEST(UnetForwardTest, CrossAttentionBatchMatchesSamplesAlone) {
+  ExpectBatchMatchesSamplesAlone(SmallCrossAttentionConfig(), 12);
+}
+
 TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {
   ExpectDeterministicAcrossConditionsAndCopies(SmallCrossAttentionConfig(), 8);
 }
@@ -446,6 +479,10 @@ TEST(UnetForwardTest, MisuseThrows) {
   } catch (const std::invalid_argument& e) {
     EXPECT_THAT(e.what(), HasSubstr("observation has 4 entries; cond_dim = 5"));
   }
+  EXPECT_THROW(net.SetConditions(std::vector<float>(5), 0), std::invalid_argument);
+  EXPECT_THROW(net.SetConditions(std::vector<float>(5), 2), std::invalid_argument);
+  net.SetConditions(std::vector<float>(10), 2);
+  EXPECT_THROW(net.PredictNoise(0, x, eps), std::invalid_argument);  // a batch of 2
   net.SetCondition(std::vector<float>(5));
   EXPECT_THROW(net.PredictNoise(UnetForward::kNumTrainSteps, x, eps),
                std::invalid_argument);
