@@ -137,6 +137,7 @@ void AddRolloutCommand(CLI::App& app) {
       j["executed_actions"] = policy.model().policy.executed_actions;
       j["temperature"] = args->temperature;
       j["decisions_per_second"] = c.decisions_per_second;
+      j["batch"] = args->batch;  // speed only: no result depends on it
       j["seed"] = args->seed;
       std::printf("%s\n", j.dump(2).c_str());
       return;

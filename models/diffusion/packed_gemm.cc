@@ -20,9 +20,9 @@ struct Geometry {
   std::ptrdiff_t x_sample, y_sample;
 };
 
-// Rows [0, rows <= R) of y against one panel of 16 outputs, of which `width` are real,
-// in R x 16 / kLanes accumulators: 8 for AVX2 (kLanes 8, R 4) and SSE (4, 2), 4 for
-// AVX-512 (16, 4).
+// Rows [g0, g0 + count), count <= R, of the batch against one panel of 16 outputs, of
+// which `width` are real, in R x 16 / kLanes accumulators: 8 or 12 for AVX2 (kLanes 8,
+// R 4 or 6), 8 for SSE (4, 2), 4 for AVX-512 (16, 4).
 // Each tap is one straight-line loop over its channels, instantiated for the set of
 // rows (a bit mask) that read real input there: the accumulators stay in registers.
 template <int kLanes, int R>
@@ -95,9 +95,12 @@ __attribute__((target("avx512f,fma"))) void GemmAvx512(const PackedGemm& p,
                                                        bool accumulate) {
   Gemm<16, 4>(p, g, rows, y, ldy, accumulate);
 }
+// Tiles of 6 rows where there are enough of them (a batch): 12 accumulators keep both
+// FMA pipes busy through their latency, where 4 rows' 8 cannot. The same bits.
 __attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& p, const Geometry& g,
                                                   int rows, float* y, int ldy,
                                                   bool accumulate) {
+  if (rows >= 24) return Gemm<8, 6>(p, g, rows, y, ldy, accumulate);
   Gemm<8, 4>(p, g, rows, y, ldy, accumulate);
 }
 #endif

@@ -303,18 +303,22 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   EXPECT_EQ(k["frechet_normalized"]["per_trajectory"].size(), 2u);
   EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
   EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
-  // The same seed gives the same roll-outs on one and two threads; --out changes
-  // nothing printed.
+  // The same seed gives the same roll-outs on one and two threads, in batches of 8
+  // (the default) and of 1; --out changes nothing printed.
   const fs::path out = dir_ / "rollouts";
   fs::remove_all(out);
   const std::string two_threads = "rollout --model " + model.string() +
-                                  " --trajectories 2 --threads 2 --seed 1000 --json --out " +
-                                  out.string();
+                                  " --trajectories 2 --threads 2 --batch 1 --seed 1000 --json "
+                                  "--out " + out.string();
   const CommandResult two = Glimpse(two_threads);
   ASSERT_EQ(two.status, 0) << two.err;
   auto a = nlohmann::json::parse(two.out), b = k;
-  a.erase("decisions_per_second");
-  b.erase("decisions_per_second");
+  EXPECT_EQ(a["batch"], 1);
+  EXPECT_EQ(b["batch"], 8);
+  for (auto* j : {&a, &b}) {
+    j->erase("decisions_per_second");
+    j->erase("batch");
+  }
   EXPECT_EQ(a, b);
 
   // The written roll-outs are the ones measured: against `simulate` with the same seed
@@ -509,6 +513,8 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --r-obs -3"), "r_obs");
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --executed-actions 99"),
                      "executed_actions = 99");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --batch 0"),
+                     "--batch = 0");
 }
 
 TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {

@@ -119,8 +119,9 @@ TEST(PackedGemmTest, BatchGivesEverySampleItsOwnBits) {
   // a call on that sample alone, for windows, strides, partial tiles and accumulation.
   std::mt19937 rng(4);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  // 5 samples of 5 to 7 rows reach the AVX2 kernel's 6-row tiles, whole and partial.
   const int in = 5, gap = 13;
-  for (int length : {1, 3, 4, 6})
+  for (int length : {1, 3, 4, 5, 6, 7})
     for (int k : {1, 3, 5})
       for (int stride : {1, 2})
         for (int samples : {1, 2, 3, 5}) {
