@@ -8,6 +8,7 @@
 //                        (4 heads, one 64-wide token a frame and one for the step)
 //   BM_DecisionBatch/B   hybrid decisions of B roll-outs planned as one batch, as
 //                        rollout --batch B runs them (decisions_per_second)
+//   BM_Rollouts/B/T      8 roll-outs in batches of B on T threads (decisions_per_second)
 //   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
 //   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
@@ -25,7 +26,9 @@
 
 #include <random>
 
+#include "inference/policy_rollout.h"
 #include "models/diffusion/diffusion_policy.h"
+#include "models/scenario.h"
 #include "models/diffusion/torch/heap_reuse.h"
 #include "models/diffusion/torch/unet_module.h"
 
@@ -112,6 +115,36 @@ void BM_DecisionBatch(benchmark::State& state) {
       static_cast<double>(state.iterations() * batch), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DecisionBatch)->Arg(1)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
+
+// Roll-outs as `glimpse rollout` runs them (CompareWithReference: 8 paper-policy
+// layouts of 200 steps, one executed action, the hybrid sampler; the random network
+// never reaches the goal, so every layout takes 50 decisions), /batch/threads: what the
+// batch buys once two threads share the memory bus. Counter: decisions a second.
+void BM_Rollouts(benchmark::State& state) {
+  torch::set_num_threads(1);
+  DiffusionModel model = Model();
+  model.policy.executed_actions = 1;
+  const DiffusionPolicy policy(model, "hybrid");
+  Scenario scenario = MakeScenario("paper-policy");
+  scenario.max_steps = 200;
+  RolloutOptions options;
+  options.trajectories = 8;
+  options.batch = static_cast<int>(state.range(0));
+  options.threads = static_cast<int>(state.range(1));
+  double decisions = 0;
+  for (auto _ : state) {
+    const PolicyComparison c = CompareWithReference(scenario, policy, options);
+    benchmark::DoNotOptimize(c.frechet_mean);
+    decisions += 8 * 50;
+  }
+  state.counters["decisions_per_second"] =
+      benchmark::Counter(decisions, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Rollouts)
+    ->ArgsProduct({{1, 8}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)()) {
   UnetForward net(model().unet, model().weights);

@@ -203,6 +203,9 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   // batch, taking the next layout whenever one ends. Which thread runs a layout, and
   // beside which others, changes no bit of it.
   const int threads = internal::ResolveThreads(options.threads);
+  // No thread takes more than its share, so a few layouts still spread over threads.
+  const size_t batch =
+      std::min<size_t>(static_cast<size_t>(options.batch), (n + threads - 1) / threads);
 #pragma omp parallel num_threads(threads) if (threads > 1 && n > 1)
   {
     struct Slot {
@@ -216,7 +219,7 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
       std::vector<float> normals, actions;
       std::vector<Rollout*> active;
       while (!failed) {
-        while (slots.size() < static_cast<size_t>(options.batch)) {
+        while (slots.size() < batch) {
           const size_t i = next++;
           if (i >= n) break;
           auto world = std::make_unique<World>(
