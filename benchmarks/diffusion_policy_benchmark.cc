@@ -68,15 +68,22 @@ std::vector<ObservationFrame> History() {
   return h;
 }
 
+// The standard normal draws of `decisions` decisions, seeded.
+std::vector<float> Normals(const DiffusionPolicy& policy, size_t decisions) {
+  std::vector<float> normals(decisions * policy.NormalsPerDecision());
+  std::mt19937 rng(1);
+  std::normal_distribution<float> normal;
+  for (float& z : normals) z = normal(rng);
+  return normals;
+}
+
 void BM_Decision(benchmark::State& state, const std::string& sampler,
                  const DiffusionModel& (*model)()) {
   torch::set_num_threads(1);
   DiffusionPolicy policy(model(), sampler);
   const std::vector<ObservationFrame> history = History();
-  std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
-  std::mt19937 rng(1);
-  std::normal_distribution<float> normal;
-  for (float& z : normals) z = normal(rng);
+  const std::vector<float> normals = Normals(policy, 1);
+  std::vector<float> actions(policy.ActionsSize());
   for (auto _ : state) {
     policy.Plan(history, normals, actions);
     benchmark::DoNotOptimize(actions.data());
@@ -102,11 +109,8 @@ void BM_DecisionBatch(benchmark::State& state) {
   const size_t batch = static_cast<size_t>(state.range(0));
   const std::vector<ObservationFrame> history = History();
   const std::vector<std::span<const ObservationFrame>> histories(batch, history);
-  std::vector<float> normals(batch * policy.NormalsPerDecision()),
-      actions(batch * policy.ActionsSize());
-  std::mt19937 rng(1);
-  std::normal_distribution<float> normal;
-  for (float& z : normals) z = normal(rng);
+  const std::vector<float> normals = Normals(policy, batch);
+  std::vector<float> actions(batch * policy.ActionsSize());
   for (auto _ : state) {
     policy.PlanBatch(histories, normals, actions);
     benchmark::DoNotOptimize(actions.data());
