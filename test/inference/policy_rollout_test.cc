@@ -8,6 +8,7 @@
 #include <set>
 #include <vector>
 
+#include "inference/simulator.h"
 #include "models/diffusion/diffusion_policy.h"
 #include "test/models/diffusion/small_diffusion_model.h"
 
@@ -120,6 +121,16 @@ TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {
     }
   }
   EXPECT_EQ(a.frechet, b.frechet);
+  // One roll-out on its own (RolloutTrajectory) is the same roll-out.
+  const AgentModel agent = PaperAgentModel();
+  const auto detection = agent.observation->Bind(ParametersFromMap(agent, scenario.truth));
+  DiffusionPolicy single = policy;
+  const std::vector<AgentState> alone =
+      RolloutTrajectory(DrawLayout(scenario, one.seed, 4), *detection, single, scenario.h,
+                        scenario.max_steps, one.seed, 4);
+  ASSERT_EQ(alone.size(), a.learned_trajectories[4].states.size());
+  for (size_t t = 0; t < alone.size(); ++t)
+    ASSERT_EQ(alone[t].position, a.learned_trajectories[4].states[t].position) << t;
   std::set<size_t> lengths;
   for (const Trajectory& t : a.learned_trajectories) lengths.insert(t.states.size());
   EXPECT_GE(lengths.size(), 2u);  // some ended before others
