@@ -14,8 +14,8 @@ namespace glimpse::cli {
 
 void AddRolloutCommand(CLI::App& app) {
   struct Args {
-    std::string model, scenario = "paper-policy", sampler, out;
-    int trajectories = 100, threads = 0, executed = 0, batch = 8;
+    std::string model, scenario = "paper-policy", sampler, out, consensus = "medoid";
+    int trajectories = 100, threads = 0, executed = 0, batch = 8, samples = 1;
     double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
     uint64_t seed = 1000;
@@ -35,6 +35,11 @@ void AddRolloutCommand(CLI::App& app) {
   cmd->add_option("--temperature", args->temperature,
                   "scale of the sampler's normal draws: 1 samples the learned distribution, "
                   "0 is the deterministic mean path (default 1)");
+  cmd->add_option("--samples", args->samples,
+                  "plans drawn a decision; more than 1 carries out their --consensus "
+                  "(default 1)");
+  cmd->add_option("--consensus", args->consensus,
+                  "medoid (the drawn plan nearest the others) or mean (default medoid)");
   cmd->add_option("--executed-actions", args->executed,
                   "actions executed per decision (default: the model's)");
   cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
@@ -62,8 +67,12 @@ void AddRolloutCommand(CLI::App& app) {
       throw std::invalid_argument("--batch = " + std::to_string(args->batch) + "; must be >= 1");
     // Fail before the work, not after it.
     if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
+    if (args->samples < 1)
+      throw std::invalid_argument("--samples = " + std::to_string(args->samples) +
+                                  "; must be >= 1");
+    const DiffusionPolicy::Consensus consensus = ConsensusFromName(args->consensus);
     const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
-                                 args->temperature);
+                                 args->temperature, args->samples, consensus);
     RolloutOptions options;
     options.seed = args->seed;
     options.trajectories = args->trajectories;
@@ -136,6 +145,8 @@ void AddRolloutCommand(CLI::App& app) {
       j["sampler"] = args->sampler.empty() ? policy.model().policy.sampler : args->sampler;
       j["executed_actions"] = policy.model().policy.executed_actions;
       j["temperature"] = args->temperature;
+      j["samples"] = args->samples;
+      if (args->samples > 1) j["consensus"] = ConsensusName(consensus);
       j["decisions_per_second"] = c.decisions_per_second;
       j["batch"] = args->batch;  // speed only: no result depends on it
       j["seed"] = args->seed;

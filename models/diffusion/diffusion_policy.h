@@ -6,7 +6,10 @@
 // horizon displacements (dx, dy, dpsi), each over action_stride simulation steps, of
 // which the caller executes the first executed_actions. Randomness is an input: the
 // caller passes the standard normal draws (NormalsPerDecision() of them), so a roll-out
-// is a pure function of its seed; a temperature below 1 scales them down.
+// is a pure function of its seed; a temperature below 1 scales them down. With
+// samples K > 1 each decision draws K plans from the same observation and carries out
+// their consensus (the medoid, or the mean), which damps the sampler's spread between
+// decisions without leaving the learned distribution as a lower temperature does.
 //
 //   DiffusionPolicy policy(ReadDiffusionModel("policy.gdp"), "hybrid");
 //   std::vector<float> normals(policy.NormalsPerDecision()), actions(policy.ActionsSize());
@@ -16,6 +19,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "models/diffusion/diffusion_model_file.h"
@@ -27,6 +31,14 @@ namespace glimpse {
 
 class DiffusionPolicy {
  public:
+  // How K > 1 plans of one decision become the one carried out. The medoid is the plan
+  // with the least summed Euclidean distance (over the whole normalised plan) to the
+  // others, the lowest index among ties: always one the network drew, so where the
+  // plans split between passing an obstacle on the left and on the right it keeps the
+  // majority's side. The mean averages them element by element, which can land between
+  // two such modes.
+  enum class Consensus { kMedoid, kMean };
+
   // `sampler` empty: the model's default; `executed_actions` 0: the model's (replanning
   // more often reacts sooner to newly detected obstacles, at more decisions per
   // roll-out). Throws std::invalid_argument on an invalid model, an unknown sampler
@@ -37,13 +49,20 @@ class DiffusionPolicy {
   // 2022): 1 samples the learned distribution, 0 gives the deterministic decision
   // that follows the mean path from x = 0 (DDIM steps are then exact, DDPM steps add
   // nothing). Must be finite and >= 0.
+  //
+  // `samples` plans a decision (>= 1), combined by `consensus`; 1 is plain sampling.
   explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "",
-                           int executed_actions = 0, double temperature = 1.0);
+                           int executed_actions = 0, double temperature = 1.0,
+                           int samples = 1, Consensus consensus = Consensus::kMedoid);
 
   const DiffusionModel& model() const { return *model_; }
   const std::vector<SamplerStep>& plan() const { return plan_; }
   double temperature() const { return temperature_; }
-  int NormalsPerDecision() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
+  int samples() const { return samples_; }
+  Consensus consensus() const { return consensus_; }
+  // Sample s of a decision uses draws [s * NormalsPerSample(), (s + 1) * NormalsPerSample()).
+  int NormalsPerSample() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
+  int NormalsPerDecision() const { return samples_ * NormalsPerSample(); }
   int ActionsSize() const { return model_->unet.horizon * model_->unet.action_dim; }
 
   // Writes ActionsSize() floats: the planned displacements, raw units, in the world
@@ -54,18 +73,29 @@ class DiffusionPolicy {
 
   // Several decisions at once (one a roll-out, say), decision i from histories[i]:
   // normals holds NormalsPerDecision() floats a decision and actions ActionsSize(),
-  // decision after decision. The network runs them as one batch, which reads its
-  // weights once for all of them; each decision gets the same bits as Plan alone.
+  // decision after decision. The network runs them (and their samples) as one batch,
+  // which reads its weights once for all of them; each decision gets the same bits as
+  // Plan alone.
   void PlanBatch(std::span<const std::span<const ObservationFrame>> histories,
                  std::span<const float> normals, std::span<float> actions);
 
  private:
+  // The consensus of one decision's samples (samples_ plans, one after another) in
+  // normalised units.
+  void Combine(std::span<const float> plans, std::span<float> out) const;
+
   std::shared_ptr<const DiffusionModel> model_;
   NoiseSchedule schedule_;
   std::vector<SamplerStep> plan_;
   float temperature_;
+  int samples_;
+  Consensus consensus_;
   UnetForward net_;
-  std::vector<float> cond_, eps_, scaled_;
+  std::vector<float> cond_, eps_, scaled_, drawn_;
 };
+
+// "medoid" or "mean"; throws std::invalid_argument naming the accepted values.
+DiffusionPolicy::Consensus ConsensusFromName(std::string_view name);
+const char* ConsensusName(DiffusionPolicy::Consensus consensus);
 
 }  // namespace glimpse

@@ -515,6 +515,23 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
                      "executed_actions = 99");
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --batch 0"),
                      "--batch = 0");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --samples 0"),
+                     "--samples = 0");
+  ExpectOneLineError(
+      Glimpse("rollout --model " + model.string() + " --samples 3 --consensus median"),
+      "consensus = 'median'");
+  // Several samples a decision: recorded in the JSON, and a different policy.
+  const std::string one_layout =
+      "rollout --model " + model.string() + " --trajectories 1 --threads 1 --seed 1000 --json";
+  const CommandResult plain = Glimpse(one_layout), medoid = Glimpse(one_layout + " --samples 3");
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  ASSERT_EQ(medoid.status, 0) << medoid.err;
+  const auto p = nlohmann::json::parse(plain.out), m = nlohmann::json::parse(medoid.out);
+  EXPECT_EQ(p["samples"], 1);
+  EXPECT_FALSE(p.contains("consensus"));
+  EXPECT_EQ(m["samples"], 3);
+  EXPECT_EQ(m["consensus"], "medoid");
+  EXPECT_NE(p["frechet_normalized"]["per_trajectory"], m["frechet_normalized"]["per_trajectory"]);
 }
 
 TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {

@@ -96,50 +96,58 @@ TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {
   Scenario scenario = MakeScenario("paper-policy");
   scenario.max_steps = 120;
   scenario.world.goal = scenario.world.start.position + Vec2(10.0, 0.0);
-  scenario.world.goal_tolerance = 5.0;
   DiffusionModel model = SmallDiffusionModel();
   model.policy.executed_actions = 2;
-  const DiffusionPolicy policy(model, "ddim-4");
-  RolloutOptions one;
-  one.trajectories = 7;
-  one.threads = 1;
-  one.batch = 1;
-  one.keep_trajectories = true;
-  RolloutOptions batched = one;
-  batched.threads = 2;
-  batched.batch = 3;
-  const PolicyComparison a = CompareWithReference(scenario, policy, one);
-  const PolicyComparison b = CompareWithReference(scenario, policy, batched);
-  ASSERT_EQ(a.learned_trajectories.size(), 7u);
-  for (size_t i = 0; i < 7; ++i) {
-    const auto& sa = a.learned_trajectories[i].states;
-    const auto& sb = b.learned_trajectories[i].states;
-    ASSERT_EQ(sa.size(), sb.size()) << "layout " << i;
-    for (size_t t = 0; t < sa.size(); ++t) {
-      ASSERT_EQ(sa[t].position, sb[t].position) << "layout " << i << " step " << t;
-      ASSERT_EQ(sa[t].psi, sb[t].psi) << "layout " << i << " step " << t;
+  // With several samples a decision too (their mean): a decision's samples share its
+  // batch.
+  for (int samples : {1, 3}) {
+    SCOPED_TRACE("samples " + std::to_string(samples));
+    // The mean of this random network's plans moves the agent less far, so some
+    // roll-outs end early only with a tolerance just under the goal's distance of 10.
+    scenario.world.goal_tolerance = samples == 1 ? 5.0 : 9.0;
+    const DiffusionPolicy policy(model, "ddim-4", 0, 1.0, samples,
+                                 DiffusionPolicy::Consensus::kMean);
+    RolloutOptions one;
+    one.trajectories = 7;
+    one.threads = 1;
+    one.batch = 1;
+    one.keep_trajectories = true;
+    RolloutOptions batched = one;
+    batched.threads = 2;
+    batched.batch = 3;
+    const PolicyComparison a = CompareWithReference(scenario, policy, one);
+    const PolicyComparison b = CompareWithReference(scenario, policy, batched);
+    ASSERT_EQ(a.learned_trajectories.size(), 7u);
+    for (size_t i = 0; i < 7; ++i) {
+      const auto& sa = a.learned_trajectories[i].states;
+      const auto& sb = b.learned_trajectories[i].states;
+      ASSERT_EQ(sa.size(), sb.size()) << "layout " << i;
+      for (size_t t = 0; t < sa.size(); ++t) {
+        ASSERT_EQ(sa[t].position, sb[t].position) << "layout " << i << " step " << t;
+        ASSERT_EQ(sa[t].psi, sb[t].psi) << "layout " << i << " step " << t;
+      }
     }
+    EXPECT_EQ(a.frechet, b.frechet);
+    // One roll-out on its own (RolloutTrajectory) is the same roll-out.
+    const AgentModel agent = PaperAgentModel();
+    const auto detection = agent.observation->Bind(ParametersFromMap(agent, scenario.truth));
+    DiffusionPolicy single = policy;
+    const std::vector<AgentState> alone =
+        RolloutTrajectory(DrawLayout(scenario, one.seed, 4), *detection, single, scenario.h,
+                          scenario.max_steps, one.seed, 4);
+    ASSERT_EQ(alone.size(), a.learned_trajectories[4].states.size());
+    for (size_t t = 0; t < alone.size(); ++t)
+      ASSERT_EQ(alone[t].position, a.learned_trajectories[4].states[t].position) << t;
+    std::set<size_t> lengths;
+    for (const Trajectory& t : a.learned_trajectories) lengths.insert(t.states.size());
+    EXPECT_GE(lengths.size(), 2u);  // some ended before others
+    // Not all the same path: the layouts differ.
+    EXPECT_NE(a.learned_trajectories[0].states.back().position,
+              a.learned_trajectories[1].states.back().position);
+    RolloutOptions bad = one;
+    bad.batch = 0;
+    EXPECT_THROW(CompareWithReference(scenario, policy, bad), std::invalid_argument);
   }
-  EXPECT_EQ(a.frechet, b.frechet);
-  // One roll-out on its own (RolloutTrajectory) is the same roll-out.
-  const AgentModel agent = PaperAgentModel();
-  const auto detection = agent.observation->Bind(ParametersFromMap(agent, scenario.truth));
-  DiffusionPolicy single = policy;
-  const std::vector<AgentState> alone =
-      RolloutTrajectory(DrawLayout(scenario, one.seed, 4), *detection, single, scenario.h,
-                        scenario.max_steps, one.seed, 4);
-  ASSERT_EQ(alone.size(), a.learned_trajectories[4].states.size());
-  for (size_t t = 0; t < alone.size(); ++t)
-    ASSERT_EQ(alone[t].position, a.learned_trajectories[4].states[t].position) << t;
-  std::set<size_t> lengths;
-  for (const Trajectory& t : a.learned_trajectories) lengths.insert(t.states.size());
-  EXPECT_GE(lengths.size(), 2u);  // some ended before others
-  // Not all the same path: the layouts differ.
-  EXPECT_NE(a.learned_trajectories[0].states.back().position,
-            a.learned_trajectories[1].states.back().position);
-  RolloutOptions bad = one;
-  bad.batch = 0;
-  EXPECT_THROW(CompareWithReference(scenario, policy, bad), std::invalid_argument);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Tests for models/diffusion/diffusion_policy.h on a small random network: the
 // sampling temperature scales the draws exactly, 0 makes a decision independent of
-// them, and a bad temperature is refused.
+// them, several samples a decision combine into their medoid or mean (against the
+// samples planned one by one), and a bad temperature or sample count is refused.
 #include "models/diffusion/diffusion_policy.h"
 
 #include <gmock/gmock.h>
@@ -10,6 +11,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <set>
+#include <utility>
 #include <vector>
 
 #include "test/models/diffusion/small_diffusion_model.h"
@@ -95,8 +98,9 @@ TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
 TEST(DiffusionPolicyTest, PlanBatchGivesEachDecisionItsOwnBits) {
   // Three decisions from different histories and draws, planned as one batch, equal
   // the three planned alone; at a temperature below 1 too (the scaled draws).
-  for (double temperature : {1.0, 0.5}) {
-    DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, temperature);
+  // With 3 samples a decision too: each decision's samples share the batch.
+  for (auto [temperature, samples] : {std::pair{1.0, 1}, {0.5, 1}, {1.0, 3}}) {
+    DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, temperature, samples);
     std::vector<std::vector<ObservationFrame>> histories(3, History());
     histories[1][1].state.position = Vec2(300.0, 200.0);
     histories[1][1].detected = {{Vec2(320.0, 210.0), 10.0}};
@@ -115,11 +119,102 @@ TEST(DiffusionPolicyTest, PlanBatchGivesEachDecisionItsOwnBits) {
     for (size_t i = 0; i < 3; ++i) {
       policy.Plan(histories[i], std::span(normals).subspan(i * per, per), alone);
       EXPECT_TRUE(std::equal(alone.begin(), alone.end(), batched.begin() + i * n))
-          << "decision " << i << " temperature " << temperature;
+          << "decision " << i << " temperature " << temperature << " samples " << samples;
     }
     EXPECT_FALSE(std::equal(batched.begin(), batched.begin() + n, batched.begin() + n));
     EXPECT_THROW(policy.PlanBatch({}, {}, {}), std::invalid_argument);
   }
+}
+
+// The K plans of a K-sample decision, each planned alone by a one-sample policy from
+// its block of the draws: raw world units, and normalised as the network sees them.
+struct SamplePlans {
+  std::vector<std::vector<float>> raw, normalized;
+};
+
+SamplePlans PlanEachSample(const std::vector<float>& normals, int samples) {
+  DiffusionPolicy single(SmallDiffusionModel(), "hybrid");
+  const size_t per = single.NormalsPerDecision();
+  EXPECT_EQ(normals.size(), samples * per);
+  SamplePlans plans;
+  for (int s = 0; s < samples; ++s) {
+    const std::vector<float> block(normals.begin() + s * per, normals.begin() + (s + 1) * per);
+    plans.raw.push_back(Decide(single, block));
+    plans.normalized.push_back(plans.raw.back());
+    single.model().normalizer.Normalize(plans.normalized.back());
+  }
+  return plans;
+}
+
+// Brute force: the plan with the least summed Euclidean distance to the others, in
+// normalised units.
+size_t Medoid(const SamplePlans& plans) {
+  size_t best = 0;
+  double best_total = 1e300;
+  for (size_t s = 0; s < plans.normalized.size(); ++s) {
+    double total = 0.0;
+    for (const std::vector<float>& other : plans.normalized) {
+      double d2 = 0.0;
+      for (size_t j = 0; j < other.size(); ++j)
+        d2 += std::pow(double(plans.normalized[s][j]) - other[j], 2);
+      total += std::sqrt(d2);
+    }
+    if (total < best_total) best_total = total, best = s;
+  }
+  return best;
+}
+
+TEST(DiffusionPolicyTest, MedoidIsTheDrawnPlanNearestTheOthers) {
+  constexpr int kSamples = 5;
+  DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, 1.0, kSamples,
+                         DiffusionPolicy::Consensus::kMedoid);
+  EXPECT_EQ(policy.NormalsPerDecision(), kSamples * policy.NormalsPerSample());
+  std::set<size_t> chosen;
+  for (uint32_t seed : {7u, 9u, 11u, 13u, 15u, 17u}) {
+    const std::vector<float> normals = Normals(policy, seed);
+    const SamplePlans plans = PlanEachSample(normals, kSamples);
+    const size_t best = Medoid(plans);
+    // The decision is that drawn plan, bit for bit.
+    EXPECT_EQ(Decide(policy, normals), plans.raw[best]) << "seed " << seed;
+    chosen.insert(best);
+  }
+  // Not always the same index: the choice depends on the plans, not their order.
+  EXPECT_GT(chosen.size(), 1u);
+}
+
+TEST(DiffusionPolicyTest, MeanAveragesTheDrawnPlans) {
+  constexpr int kSamples = 4;
+  DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, 1.0, kSamples,
+                         DiffusionPolicy::Consensus::kMean);
+  const std::vector<float> normals = Normals(policy, 8);
+  const SamplePlans plans = PlanEachSample(normals, kSamples);
+  // Unnormalising is affine per dimension, so the mean of the raw plans is the
+  // unnormalised mean of the normalised ones (to float rounding).
+  const std::vector<float> mean = Decide(policy, normals);
+  ASSERT_EQ(mean.size(), plans.raw[0].size());
+  bool differs_from_every_sample = true;
+  for (size_t j = 0; j < mean.size(); ++j) {
+    double sum = 0.0;
+    for (const std::vector<float>& p : plans.raw) sum += p[j];
+    EXPECT_NEAR(mean[j], sum / kSamples, 1e-4 * (1.0 + std::abs(sum)));
+  }
+  for (const std::vector<float>& p : plans.raw) differs_from_every_sample &= p != mean;
+  EXPECT_TRUE(differs_from_every_sample);
+}
+
+TEST(DiffusionPolicyTest, RejectsABadSampleCountOrConsensus) {
+  for (int samples : {0, -2}) {
+    try {
+      DiffusionPolicy(SmallDiffusionModel(), "hybrid", 0, 1.0, samples);
+      ADD_FAILURE() << "accepted samples " << samples;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("samples"));
+    }
+  }
+  EXPECT_EQ(ConsensusFromName("mean"), DiffusionPolicy::Consensus::kMean);
+  EXPECT_EQ(ConsensusFromName("medoid"), DiffusionPolicy::Consensus::kMedoid);
+  EXPECT_STREQ(ConsensusName(ConsensusFromName("mean")), "mean");
+  EXPECT_THROW(ConsensusFromName("median"), std::invalid_argument);
 }
 
 TEST(DiffusionPolicyTest, RejectsABadTemperature) {
