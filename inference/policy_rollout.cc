@@ -165,6 +165,10 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   const auto detection = reference.observation->Bind(params);
   const TrajectorySpec spec{scenario.h, scenario.max_steps, scenario.noise};
   const size_t n = static_cast<size_t>(options.trajectories);
+  if (options.first_layout + n - 1 > std::numeric_limits<uint32_t>::max())
+    throw std::invalid_argument("first_layout + trajectories passes the last layout index");
+  // Result i is layout first_layout + i, with that layout's draws.
+  auto layout = [&](size_t i) { return static_cast<uint32_t>(options.first_layout + i); };
 
   PolicyComparison out;
   std::vector<TrajectoryMetrics>& learned = out.learned_metrics;
@@ -181,8 +185,8 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   std::atomic<bool> failed{false};
   const auto started = std::chrono::steady_clock::now();
   auto finish = [&](size_t i, const World& world, const std::vector<AgentState>& a) {
-    const std::vector<AgentState> b = SimulateTrajectory(world, reference, params, spec,
-                                                         options.seed, static_cast<uint32_t>(i));
+    const std::vector<AgentState> b =
+        SimulateTrajectory(world, reference, params, spec, options.seed, layout(i));
     std::vector<Vec2> pa, pb;
     for (const AgentState& x : a) pa.push_back(x.position);
     for (const AgentState& x : b) pb.push_back(x.position);
@@ -222,11 +226,10 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
         while (slots.size() < batch) {
           const size_t i = next++;
           if (i >= n) break;
-          auto world = std::make_unique<World>(
-              DrawLayout(scenario, options.seed, static_cast<uint32_t>(i)));
+          auto world = std::make_unique<World>(DrawLayout(scenario, options.seed, layout(i)));
           auto rollout = std::make_unique<Rollout>(*world, *detection, policy.model(),
                                                    scenario.h, scenario.max_steps,
-                                                   options.seed, static_cast<uint32_t>(i));
+                                                   options.seed, layout(i));
           slots.push_back({i, std::move(world), std::move(rollout)});
         }
         if (slots.empty()) break;

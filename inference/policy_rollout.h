@@ -37,6 +37,10 @@ namespace glimpse {
 struct RolloutOptions {
   uint64_t seed = 1000;         // layouts, detections and diffusion noise
   int trajectories = 100;
+  // Roll out layouts first_layout .. first_layout + trajectories - 1 of the seed (each
+  // with its own draws): one layout of a large run, or a run in parts, gives the same
+  // bits as the whole run gives there.
+  uint64_t first_layout = 0;
   double agent_radius = 0.0;    // collision: centre distance < obstacle radius + this
   double proximity_radius = 20.0;
   int threads = 0;              // 0: all hardware threads
@@ -97,8 +101,8 @@ TrajectoryMetrics MeasureTrajectory(const World& world, std::span<const AgentSta
                                     double h, const RolloutOptions& options);
 
 // Roll-outs of `policy` and of the scenario's reference agent (PaperAgentModel) on
-// options.trajectories layouts DrawLayout(scenario, options.seed, i), both observing
-// with the scenario's truth.
+// options.trajectories layouts DrawLayout(scenario, options.seed, options.first_layout
+// + i), both observing with the scenario's truth; result i is that layout's.
 PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionPolicy& policy,
                                       const RolloutOptions& options);
 

@@ -18,7 +18,7 @@ void AddRolloutCommand(CLI::App& app) {
     int trajectories = 100, threads = 0, executed = 0, batch = 8, samples = 1;
     double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
-    uint64_t seed = 1000;
+    uint64_t seed = 1000, first_layout = 0;
     bool json = false, force = false;
   };
   auto args = std::make_shared<Args>();
@@ -31,6 +31,9 @@ void AddRolloutCommand(CLI::App& app) {
   auto* t = cmd->add_option("--theta-obs", args->theta_obs, "observation half-angle, radians");
   auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability");
   cmd->add_option("--seed", args->seed, "seed of layouts, detections and diffusion noise (default 1000)");
+  cmd->add_option("--first-layout", args->first_layout,
+                  "index of the first layout of the seed to roll out (default 0): "
+                  "--first-layout 83 --trajectories 1 is layout 83 of a 100-layout run");
   cmd->add_option("--sampler", args->sampler, "ddpm, ddim-K, hybrid, hybrid-K-M (default: the model's)");
   cmd->add_option("--temperature", args->temperature,
                   "scale of the sampler's normal draws: 1 samples the learned distribution, "
@@ -65,6 +68,11 @@ void AddRolloutCommand(CLI::App& app) {
     if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
     if (args->batch < 1)
       throw std::invalid_argument("--batch = " + std::to_string(args->batch) + "; must be >= 1");
+    // A dataset's trajectory i draws its detections as trajectory i, so a folder of
+    // layouts that start elsewhere would be re-read with the wrong draws.
+    if (!args->out.empty() && args->first_layout != 0)
+      throw std::invalid_argument("--out writes layouts from 0: drop --first-layout " +
+                                  std::to_string(args->first_layout) + " or --out");
     // Fail before the work, not after it.
     if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
     if (args->samples < 1)
@@ -76,6 +84,7 @@ void AddRolloutCommand(CLI::App& app) {
     RolloutOptions options;
     options.seed = args->seed;
     options.trajectories = args->trajectories;
+    options.first_layout = args->first_layout;
     options.agent_radius = args->agent_radius;
     options.threads = args->threads;
     options.batch = args->batch;
@@ -150,6 +159,7 @@ void AddRolloutCommand(CLI::App& app) {
       j["decisions_per_second"] = c.decisions_per_second;
       j["batch"] = args->batch;  // speed only: no result depends on it
       j["seed"] = args->seed;
+      j["first_layout"] = args->first_layout;
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }

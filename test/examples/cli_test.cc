@@ -320,6 +320,16 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
     j->erase("batch");
   }
   EXPECT_EQ(a, b);
+  // The second layout alone (--first-layout 1) is the second layout of the run.
+  const CommandResult second = Glimpse("rollout --model " + model.string() +
+                                       " --trajectories 1 --first-layout 1 --threads 1 "
+                                       "--seed 1000 --json");
+  ASSERT_EQ(second.status, 0) << second.err;
+  const auto s = nlohmann::json::parse(second.out);
+  EXPECT_EQ(s["first_layout"], 1);
+  EXPECT_EQ(s["frechet_normalized"]["per_trajectory"][0],
+            k["frechet_normalized"]["per_trajectory"][1]);
+  EXPECT_EQ(s["reference"]["reached_goal"][0], k["reference"]["reached_goal"][1]);
 
   // The written roll-outs are the ones measured: against `simulate` with the same seed
   // (the reference's layouts and draws) they give the printed Frechet distances.
@@ -520,6 +530,10 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   ExpectOneLineError(
       Glimpse("rollout --model " + model.string() + " --samples 3 --consensus median"),
       "consensus = 'median'");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --first-layout 3 --out " +
+                             (dir_ / "parts").string()),
+                     "--out writes layouts from 0");
+  EXPECT_FALSE(fs::exists(dir_ / "parts"));
   // Several samples a decision: recorded in the JSON, and a different policy.
   const std::string one_layout =
       "rollout --model " + model.string() + " --trajectories 1 --threads 1 --seed 1000 --json";

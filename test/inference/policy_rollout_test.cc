@@ -144,6 +144,17 @@ TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {
     // Not all the same path: the layouts differ.
     EXPECT_NE(a.learned_trajectories[0].states.back().position,
               a.learned_trajectories[1].states.back().position);
+    // A run in parts: layouts 4 and 5 alone are the whole run's 4 and 5.
+    RolloutOptions part = one;
+    part.first_layout = 4;
+    part.trajectories = 2;
+    const PolicyComparison c = CompareWithReference(scenario, policy, part);
+    ASSERT_EQ(c.frechet.size(), 2u);
+    EXPECT_EQ(c.frechet[0], a.frechet[4]);
+    EXPECT_EQ(c.frechet[1], a.frechet[5]);
+    EXPECT_EQ(c.learned_trajectories[1].states.back().position,
+              a.learned_trajectories[5].states.back().position);
+    EXPECT_EQ(c.frechet_floor_at_goal[1], a.frechet_floor_at_goal[5]);
     RolloutOptions bad = one;
     bad.batch = 0;
     EXPECT_THROW(CompareWithReference(scenario, policy, bad), std::invalid_argument);
