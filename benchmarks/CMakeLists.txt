@@ -11,3 +11,8 @@ target_link_libraries(estimator_benchmark PRIVATE glimpse_estimators CLI11::CLI1
 # The diffusion policy: one control decision per sampler, a forward pass, a training step.
 add_executable(diffusion_policy_benchmark diffusion_policy_benchmark.cc)
 target_link_libraries(diffusion_policy_benchmark PRIVATE glimpse_policy_training benchmark::benchmark)
+
+# The Fréchet mean of a reference planned like the learned policy with errors of a given
+# size, and a trained model's per-decision error against it (a Markdown table).
+add_executable(imitation_error_budget imitation_error_budget.cc)
+target_link_libraries(imitation_error_budget PRIVATE glimpse_inference CLI11::CLI11)

@@ -53,25 +53,11 @@ class Rollout {
   // Carries out the first executed_actions of the plan, sensing after each.
   void Execute(std::span<const float> actions) {
     ++decision_;
-    const int stride = model_.policy.action_stride;
     const int keep = model_.observation.observation_steps;
     for (int k = 0; k < model_.policy.executed_actions && !done_; ++k) {
-      const AgentState from = states_.back();
-      const Vec2 d(actions[3 * k], actions[3 * k + 1]);
-      const double dpsi = actions[3 * k + 2];
-      for (int j = 1; j <= stride; ++j) {
-        AgentState x = from;
-        x.position = from.position + d * (static_cast<double>(j) / stride);
-        x.psi = WrapAngle(from.psi + dpsi * j / stride);
-        if (model_.policy.body_fixed_sensor) x.phi = x.psi;
-        else if (d.norm() > 1e-12) x.phi = std::atan2(d.y(), d.x());
-        states_.push_back(x);
-        ++t_;
-        if (world_.GoalReached(x.position) || t_ >= max_steps_) {
-          done_ = true;
-          break;
-        }
-      }
+      done_ = ExecuteDisplacement(world_, Vec2(actions[3 * k], actions[3 * k + 1]),
+                                  actions[3 * k + 2], model_.policy.action_stride,
+                                  model_.policy.body_fixed_sensor, max_steps_, t_, states_);
       ObservationFrame frame;
       frame.state = states_.back();
       frame.goal = world_.goal;
@@ -114,6 +100,23 @@ void Advance(std::span<Rollout* const> active, DiffusionPolicy& policy,
 }
 
 }  // namespace
+
+bool ExecuteDisplacement(const World& world, const Vec2& d, double dpsi, int stride,
+                         bool body_fixed_sensor, int max_steps, int& t,
+                         std::vector<AgentState>& states) {
+  const AgentState from = states.back();
+  for (int j = 1; j <= stride; ++j) {
+    AgentState x = from;
+    x.position = from.position + d * (static_cast<double>(j) / stride);
+    x.psi = WrapAngle(from.psi + dpsi * j / stride);
+    if (body_fixed_sensor) x.phi = x.psi;
+    else if (d.norm() > 1e-12) x.phi = std::atan2(d.y(), d.x());
+    states.push_back(x);
+    ++t;
+    if (world.GoalReached(x.position) || t >= max_steps) return true;
+  }
+  return false;
+}
 
 std::vector<AgentState> RolloutTrajectory(const World& world, const DetectionFunction& detection,
                                           DiffusionPolicy& policy, double h, int max_steps,

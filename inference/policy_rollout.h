@@ -91,6 +91,14 @@ struct PolicyComparison {
   std::vector<Trajectory> learned_trajectories;
 };
 
+// One planned displacement (d, dpsi) carried out as a roll-out carries it out: spread
+// evenly over `stride` simulation steps, one state appended a step (the sensor turning
+// with the body when body_fixed_sensor, else the body facing the displacement), `t`
+// counting them. True when the goal is reached or t reaches max_steps (it stops there).
+bool ExecuteDisplacement(const World& world, const Vec2& d, double dpsi, int stride,
+                         bool body_fixed_sensor, int max_steps, int& t,
+                         std::vector<AgentState>& states);
+
 // One roll-out of `policy` in `world`, detecting through `detection`.
 std::vector<AgentState> RolloutTrajectory(const World& world, const DetectionFunction& detection,
                                           DiffusionPolicy& policy, double h, int max_steps,

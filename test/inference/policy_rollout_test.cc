@@ -1,14 +1,19 @@
 // MeasureTrajectory (inference/policy_rollout.h): the per-roll-out metrics on short
-// hand-made paths whose answers are counted by hand; CompareWithReference: the batch
-// and the thread count change no bit of a roll-out.
+// hand-made paths whose answers are counted by hand; ExecuteDisplacement by hand, and
+// fed the reference's own next steps it retraces the reference; CompareWithReference:
+// the batch and the thread count change no bit of a roll-out.
 #include "inference/policy_rollout.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <vector>
 
 #include "inference/simulator.h"
+#include "models/agent_model.h"
+#include "models/scenario.h"
 #include "models/diffusion/diffusion_policy.h"
 #include "test/models/diffusion/small_diffusion_model.h"
 
@@ -28,6 +33,67 @@ std::vector<AgentState> Path(std::initializer_list<Vec2> points) {
   std::vector<AgentState> states;
   for (const Vec2& p : points) states.push_back(AgentState{p, 0.0, 0.0});
   return states;
+}
+
+TEST(ExecuteDisplacementTest, SpreadsAPlanEvenlyOverItsStepsByHand) {
+  World w = SmallWorld();
+  std::vector<AgentState> states{AgentState{Vec2(10, 10), 0.3, 0.3}};
+  int t = 7;
+  EXPECT_FALSE(ExecuteDisplacement(w, Vec2(2, 0), 0.4, 4, true, 100, t, states));
+  ASSERT_EQ(states.size(), 5u);
+  EXPECT_EQ(t, 11);
+  for (int j = 1; j <= 4; ++j) {
+    EXPECT_NEAR(states[j].position.x(), 10 + 0.5 * j, 1e-12);
+    EXPECT_NEAR(states[j].position.y(), 10, 1e-12);
+    EXPECT_NEAR(states[j].psi, 0.3 + 0.1 * j, 1e-12);
+    EXPECT_EQ(states[j].phi, states[j].psi);  // body-fixed sensor
+  }
+  // An independent sensor: the body faces the displacement, the sensor turns alone.
+  EXPECT_FALSE(ExecuteDisplacement(w, Vec2(0, 3), 3.0, 2, false, 100, t, states));
+  EXPECT_NEAR(states.back().phi, M_PI / 2, 1e-12);
+  EXPECT_NEAR(states.back().psi, 0.7 + 3.0 - 2 * M_PI, 1e-12);  // wrapped
+  // Stops on the step that reaches the goal (90, 25) within 5, or the step limit.
+  std::vector<AgentState> near{AgentState{Vec2(80, 25), 0.0, 0.0}};
+  t = 0;
+  EXPECT_TRUE(ExecuteDisplacement(w, Vec2(8, 0), 0.0, 4, true, 100, t, near));
+  EXPECT_EQ(near.size(), 4u);  // 82, 84, 86: the third is within 5 of 90
+  EXPECT_EQ(t, 3);
+  t = 98;
+  EXPECT_TRUE(ExecuteDisplacement(w, Vec2(0, 1), 0.0, 4, true, 100, t, states));
+  EXPECT_EQ(t, 100);
+}
+
+TEST(ExecuteDisplacementTest, TheReferencesOwnStepsRetraceTheReference) {
+  // A plan that knows the reference's next 4 steps (noise-free, the same detections)
+  // and is carried out as a roll-out carries out plans, in float as a network's plan
+  // is: at every decision step the agent is where the reference is, to float rounding.
+  // So what parts a learned policy from the reference is its plans, not the interface.
+  const Scenario scenario = MakeScenario("paper-policy");
+  const AgentModel agent = PaperAgentModel();
+  const std::vector<double> params = ParametersFromMap(agent, scenario.truth);
+  const auto detection = agent.observation->Bind(params);
+  const TrajectorySpec spec{scenario.h, 600, {}};
+  for (uint32_t layout : {0u, 1u, 2u}) {
+    const World w = DrawLayout(scenario, 1000, layout);
+    const std::vector<AgentState> ref = SimulateTrajectory(w, agent, params, spec, 1000, layout);
+    std::vector<AgentState> states{w.start};
+    int t = 0;
+    while (t < spec.max_steps) {
+      const AgentState from = states.back();
+      const AgentState to =
+          ContinueTrajectory(w, agent, *detection, spec, 1000, layout, from, t, 4).back();
+      const Vec2 d(static_cast<float>(to.position.x() - from.position.x()),
+                   static_cast<float>(to.position.y() - from.position.y()));
+      const float dpsi = static_cast<float>(WrapAngle(to.psi - from.psi));
+      if (ExecuteDisplacement(w, d, dpsi, 4, true, spec.max_steps, t, states)) break;
+    }
+    ASSERT_EQ(states.size(), ref.size()) << "layout " << layout;
+    double worst = 0.0;
+    for (size_t k = 0; k < ref.size(); k += 4)
+      worst = std::max(worst, (states[k].position - ref[k].position).norm());
+    EXPECT_LT(worst, 1e-3) << "layout " << layout;
+    EXPECT_GT((ref.back().position - w.start.position).norm(), 100.0);  // it went somewhere
+  }
 }
 
 TEST(MeasureTrajectoryTest, CountsGoalCollisionProximityAndLeavingByHand) {
