@@ -27,6 +27,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "inference/frechet_distance.h"
@@ -41,12 +42,19 @@ namespace glimpse {
 namespace {
 
 struct Setting {
-  Scenario scenario = MakeScenario("paper-policy");
+  Setting(Scenario s, uint64_t layout_seed)
+      : scenario(std::move(s)),
+        params(ParametersFromMap(model, scenario.truth)),
+        detection(model.observation->Bind(params)),
+        spec{scenario.h, scenario.max_steps, {}},
+        seed(layout_seed) {}
+
+  Scenario scenario;
   AgentModel model = PaperAgentModel();
-  std::vector<double> params = ParametersFromMap(model, scenario.truth);
-  std::unique_ptr<DetectionFunction> detection = model.observation->Bind(params);
-  TrajectorySpec spec{scenario.h, scenario.max_steps, {}};
-  uint64_t seed = 1000;
+  std::vector<double> params;
+  std::unique_ptr<DetectionFunction> detection;
+  TrajectorySpec spec;
+  uint64_t seed;
 };
 
 // The reference's next `stride` steps from `from` at step t, noticing what it noticed
@@ -99,9 +107,11 @@ void PrintBudget(const Setting& s, int layouts, int repeats, int stride, double 
     reference.push_back(SimulateTrajectory(worlds.back(), s.model, s.params, s.spec, s.seed,
                                            static_cast<uint32_t>(i)));
   }
-  std::printf("Perturbed reference, %d layouts (seed %llu) x %d repeats, stride %d, dpsi error "
-              "%.3g x sigma:\n\n",
-              layouts, static_cast<unsigned long long>(s.seed), repeats, stride, psi_ratio);
+  std::printf("Perturbed reference at (r_obs %.4g, theta_obs %.4g, p_obs %.4g), %d layouts "
+              "(seed %llu) x %d repeats, stride %d, dpsi error %.3g x sigma:\n\n",
+              s.scenario.truth.at("r_obs"), s.scenario.truth.at("theta_obs"),
+              s.scenario.truth.at("p_obs"), layouts, static_cast<unsigned long long>(s.seed),
+              repeats, stride, psi_ratio);
   std::printf("| sigma (dx, dy) | Fréchet mean | median | goal rate |\n|---|---|---|---|\n");
   const RandomStream errors(s.seed, RandomStream::Purpose::kPolicy);
   for (const double sigma : sigmas) {
@@ -222,8 +232,11 @@ int main(int argc, char** argv) {
   std::vector<double> sigmas{0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2};
   std::string model;
   bool model_only = false;
+  double r_obs = 0.0, theta_obs = 0.0;
   app.add_option("--layouts", layouts, "paper-policy layouts (default 100)");
   app.add_option("--seed", seed, "layouts and detections, as rollout --seed (default 1000)");
+  auto* r = app.add_option("--r-obs", r_obs, "observation range (default paper-policy's 70)");
+  auto* th = app.add_option("--theta-obs", theta_obs, "half-angle (default 0.5236)");
   app.add_option("--repeats", repeats, "error draws per layout and sigma (default 5)");
   app.add_option("--stride", stride, "simulation steps a decision (default 4)");
   app.add_option("--sigmas", sigmas, "errors on dx and dy, in world units");
@@ -247,8 +260,10 @@ int main(int argc, char** argv) {
     if (model_only && model.empty()) throw std::invalid_argument("--model-only needs --model");
     if (!(psi_ratio >= 0.0 && std::isfinite(psi_ratio)))
       throw std::invalid_argument("--psi-ratio must be finite and >= 0");
-    glimpse::Setting setting;
-    setting.seed = seed;
+    glimpse::Scenario scenario = glimpse::MakeScenario("paper-policy");
+    if (!r->empty()) scenario.truth["r_obs"] = r_obs;
+    if (!th->empty()) scenario.truth["theta_obs"] = theta_obs;
+    const glimpse::Setting setting(std::move(scenario), seed);
     if (!model_only) glimpse::PrintBudget(setting, layouts, repeats, stride, psi_ratio, sigmas);
     if (!model.empty())
       glimpse::PrintModelError(setting, model, samples, model_layouts, every, draws);
