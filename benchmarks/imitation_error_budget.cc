@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "inference/frechet_distance.h"
+#include "inference/mean_and_std.h"
 #include "inference/policy_rollout.h"
 #include "inference/random_stream.h"
 #include "inference/simulator.h"
@@ -90,6 +91,22 @@ std::vector<AgentState> PerturbedReference(const Setting& s, const World& world,
   return states;
 }
 
+// Layouts 0 .. count - 1 of the setting's seed and the reference's path on each.
+struct ReferencePaths {
+  std::vector<World> worlds;
+  std::vector<std::vector<AgentState>> paths;
+};
+
+ReferencePaths DrawReferencePaths(const Setting& s, int count) {
+  ReferencePaths out;
+  for (int i = 0; i < count; ++i) {
+    out.worlds.push_back(DrawLayout(s.scenario, s.seed, static_cast<uint32_t>(i)));
+    out.paths.push_back(SimulateTrajectory(out.worlds.back(), s.model, s.params, s.spec, s.seed,
+                                           static_cast<uint32_t>(i)));
+  }
+  return out;
+}
+
 double Frechet(const World& world, const std::vector<AgentState>& a,
                const std::vector<AgentState>& b) {
   std::vector<Vec2> pa, pb;
@@ -100,13 +117,7 @@ double Frechet(const World& world, const std::vector<AgentState>& a,
 
 void PrintBudget(const Setting& s, int layouts, int repeats, int stride, double psi_ratio,
                  const std::vector<double>& sigmas) {
-  std::vector<World> worlds;
-  std::vector<std::vector<AgentState>> reference;
-  for (int i = 0; i < layouts; ++i) {
-    worlds.push_back(DrawLayout(s.scenario, s.seed, static_cast<uint32_t>(i)));
-    reference.push_back(SimulateTrajectory(worlds.back(), s.model, s.params, s.spec, s.seed,
-                                           static_cast<uint32_t>(i)));
-  }
+  const auto [worlds, reference] = DrawReferencePaths(s, layouts);
   std::printf("Perturbed reference at (r_obs %.4g, theta_obs %.4g, p_obs %.4g), %d layouts "
               "(seed %llu) x %d repeats, stride %d, dpsi error %.3g x sigma:\n\n",
               s.scenario.truth.at("r_obs"), s.scenario.truth.at("theta_obs"),
@@ -126,12 +137,11 @@ void PrintBudget(const Setting& s, int layouts, int repeats, int stride, double 
       f[k] = Frechet(worlds[i], x, reference[i]);
       goal[k] = worlds[i].GoalReached(x.back().position);
     }
-    double sum = 0.0;
-    for (const double v : f) sum += v;
+    const double mean = MeanAndStd(f).first;
     std::vector<double> sorted = f;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const double reached = static_cast<double>(std::count(goal.begin(), goal.end(), 1));
-    std::printf("| %.3g | %.2f | %.2f | %.3f |\n", sigma, sum / f.size(),
+    std::printf("| %.3g | %.2f | %.2f | %.3f |\n", sigma, mean,
                 sorted[sorted.size() / 2], reached / f.size());
   }
 }
@@ -146,14 +156,10 @@ void PrintModelError(const Setting& s, const std::string& path, int samples, int
   struct Point {
     int layout, t;
   };
-  std::vector<World> worlds;
-  std::vector<std::vector<AgentState>> reference;
+  const auto [worlds, reference] = DrawReferencePaths(s, layouts);
   std::vector<Point> points;
   for (int i = 0; i < layouts; ++i) {
-    worlds.push_back(DrawLayout(s.scenario, s.seed, static_cast<uint32_t>(i)));
-    reference.push_back(SimulateTrajectory(worlds.back(), s.model, s.params, s.spec, s.seed,
-                                           static_cast<uint32_t>(i)));
-    const int last = static_cast<int>(reference.back().size()) - 1;
+    const int last = static_cast<int>(reference[i].size()) - 1;
     for (int t = stride * (frames - 1); t + stride <= last; t += every) points.push_back({i, t});
   }
   // Per point: squared bias and mean squared spread, of (dx, dy) summed and of dpsi.
@@ -202,9 +208,7 @@ void PrintModelError(const Setting& s, const std::string& path, int samples, int
     }
   }
   auto rms = [&](const std::vector<double>& v, double per) {
-    double sum = 0.0;
-    for (const double x : v) sum += x;
-    return std::sqrt(sum / v.size() / per);
+    return std::sqrt(MeanAndStd(v).first / per);
   };
   const double b = rms(bias_xy, 2), sp = rms(spread_xy, 2);
   const std::string consensus =
