@@ -13,7 +13,12 @@
 #   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS] [TRAIN-POLICY FLAGS...]
 # defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid), the
 # trainer's optimiser steps (train-policy --steps); further arguments go to
-# train-policy (e.g. --frame agent).
+# train-policy (e.g. --frame agent). Two environment variables add flags to the other
+# commands: SIMULATE_FLAGS to the demonstrations' simulate (e.g. "--sigma-v 0.1
+# --sigma-omega 0.01", for --expert-labels), ROLLOUT_FLAGS to every rollout (e.g.
+# "--samples 5"). The best model of the README:
+#   SIMULATE_FLAGS="--sigma-v 0.1 --sigma-omega 0.01" ROLLOUT_FLAGS="--samples 5" \
+#     scripts/reproduce_policy.sh WORKDIR "" hybrid 4000 --frame agent --goal-reached-only --expert-labels
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-$(mktemp -d)}
@@ -24,9 +29,13 @@ shift $(( $# < 4 ? $# : 4 ))
 glimpse=build/glimpse
 mkdir -p "$work"
 
-data="$work/paper-policy"
-[ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 --out "$data" \
-  >/dev/null 2>"$work/simulate.log"
+simulate_flags=${SIMULATE_FLAGS:-}
+rollout_flags=${ROLLOUT_FLAGS:-}
+# Demonstrations simulated with other flags live in their own folder, so a WORKDIR
+# reused with other flags never trains on the wrong data.
+data="$work/paper-policy${simulate_flags:+$(printf %s "$simulate_flags" | tr -cs 'A-Za-z0-9.' '_')}"
+[ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 $simulate_flags \
+  --out "$data" >/dev/null 2>"$data.log"
 if [ ! -e "$model" ]; then
   resume=""; [ -e "$model.ckpt" ] && resume="--resume"
   "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json" \
@@ -52,7 +61,7 @@ for setting in "70 0.5236 3.47" "80 0.523 7.65" "70 0.785 9.79" "60 0.628 8.77";
   set -- $setting
   out="$work/rollout_$1_$2.json"
   "$glimpse" rollout --model "$model" --scenario paper-policy --trajectories 100 --seed 1000 \
-    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 --json >"$out" 2>"${out%.json}.log"
+    --r-obs "$1" --theta-obs "$2" --sampler "$sampler" --executed-actions 1 $rollout_flags --json >"$out" 2>"${out%.json}.log"
   # The yardstick needs the reference under the new model; on the training model's
   # row the two policies are one, so there is nothing to run.
   unadapted=-
