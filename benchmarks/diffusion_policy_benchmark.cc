@@ -12,11 +12,13 @@
 //   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
 //   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
-//   BM_TrainingStep      one AdamW step of LibTorch at batch 256, /threads/heap: 1 or 2
-//                        threads (2: the training default on this machine); heap 0 with
-//                        glibc's default allocator settings, 1 with the trainer's
+//   BM_TrainingStep      one AdamW step of LibTorch at batch 256, /threads/heap/blas:
+//                        1 or 2 threads (2: the training default on this machine); heap
+//                        0 with glibc's default allocator settings, 1 with the trainer's
 //                        KeepFreedMemoryForReuse (heap_reuse.h). That call cannot be
 //                        undone, so every heap-0 variant is registered, and runs, first.
+//                        blas 0 with OpenBLAS's default pool, 1 with one BLAS thread as
+//                        the trainer sets it (blas_threads.h).
 // The weights are random: the cost does not depend on their values.
 //
 //   build/benchmarks/diffusion_policy_benchmark --benchmark_repetitions=5
@@ -29,6 +31,7 @@
 #include "inference/policy_rollout.h"
 #include "models/diffusion/diffusion_policy.h"
 #include "models/scenario.h"
+#include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/torch/heap_reuse.h"
 #include "models/diffusion/torch/unet_module.h"
 
@@ -189,6 +192,9 @@ BENCHMARK(BM_TorchForwardPass)->Unit(benchmark::kMicrosecond);
 void BM_TrainingStep(benchmark::State& state, const DiffusionModel& (*model)()) {
   torch::set_num_threads(static_cast<int>(state.range(0)));
   if (state.range(1) == 1 && !KeepFreedMemoryForReuse()) state.SkipWithError("mallopt refused");
+  static const int default_pool = OpenBlasThreads();
+  if (state.range(2) == 1 && default_pool == 0) state.SkipWithError("the BLAS is not OpenBLAS");
+  if (default_pool > 0) SetOpenBlasThreads(state.range(2) == 1 ? 1 : default_pool);
   UnetModule net(model().unet);
   torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(1e-4));
   const torch::Tensor x = torch::randn({256, 16, 3}), cond = torch::randn({256, Model().unet.cond_dim});
@@ -201,10 +207,11 @@ void BM_TrainingStep(benchmark::State& state, const DiffusionModel& (*model)()) 
   }
 }
 void DefaultHeap(benchmark::internal::Benchmark* b) {
-  b->Args({1, 0})->Args({2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+  b->Args({1, 0, 0})->Args({2, 0, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 void KeptHeap(benchmark::internal::Benchmark* b) {
-  b->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+  for (int blas : {0, 1}) b->Args({1, 1, blas})->Args({2, 1, blas});
+  b->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 BENCHMARK_CAPTURE(BM_TrainingStep, film, &Model)->Apply(DefaultHeap);
 BENCHMARK_CAPTURE(BM_TrainingStep, cross_attention, &CrossAttentionModel)->Apply(DefaultHeap);

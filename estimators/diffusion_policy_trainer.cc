@@ -12,6 +12,7 @@
 
 #include "inference/random_stream.h"
 #include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/torch/heap_reuse.h"
 #include "models/diffusion/torch/unet_module.h"
 
@@ -95,6 +96,7 @@ bool DiffusionPolicyTrainer::Options::IsValid(std::string* why) const {
   if (!(ema_max_decay >= 0.0 && ema_max_decay < 1.0)) return fail("ema_max_decay must be in [0, 1)");
   if (validation_every < 1) return fail("validation_every must be >= 1");
   if (validation_samples < 1) return fail("validation_samples must be >= 1");
+  if (blas_threads < 0) return fail("blas_threads = " + std::to_string(blas_threads) + "; must be >= 0");
   if (resume && checkpoint_path.empty()) return fail("resume needs a checkpoint path");
   return observation.IsValid(why);
 }
@@ -120,6 +122,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   torch::set_num_threads(o.threads > 0 ? o.threads
                                        : static_cast<int>(std::thread::hardware_concurrency()));
   if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change
+  if (o.blas_threads > 0) SetOpenBlasThreads(o.blas_threads);
   UnetConfig config = o.unet;
   config.cond_dim = training.cond_dim;
   // One memory token per observation frame unless the caller chose another split.

@@ -47,6 +47,12 @@ class DiffusionPolicyTrainer {
     // Keep the memory each step frees for the next (models/diffusion/torch/heap_reuse.h):
     // 2.5 times as fast for cross-attention here; process-wide, and the heap keeps its peak.
     bool keep_freed_memory = true;
+    // OpenBLAS's own threads for the products LibTorch hands it
+    // (models/diffusion/torch/blas_threads.h): one keeps its spinning pool off the cores
+    // LibTorch's threads use (1.3 to 1.4 times the steps a second at two threads here)
+    // and makes the bits independent of the core count; 0 leaves the pool as it is.
+    // Process-wide.
+    int blas_threads = 1;
     std::string checkpoint_path;  // empty: no checkpoints
     bool resume = false;          // continue from checkpoint_path
     std::string training_json = "{}";  // recorded in the model

@@ -189,6 +189,9 @@ TEST(DiffusionPolicyTrainerTest, RefusesEmptyAndMismatchedDemonstrations) {
                std::invalid_argument);
   o = TinyOptions(0);
   EXPECT_THROW(DiffusionPolicyTrainer{o}, std::invalid_argument);
+  o = TinyOptions(5);
+  o.blas_threads = -1;
+  EXPECT_THROW(DiffusionPolicyTrainer{o}, std::invalid_argument);
 }
 
 }  // namespace
