@@ -14,7 +14,17 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenMP REQUIRED)
+# The BLAS is whatever libblas.so.3 is (Debian's alternatives; scripts/setup.sh points
+# it at OpenBLAS). Debian's Ceres target also names ATLAS's libf77blas.so and
+# libatlas.so (libceres-dev pulls ATLAS in), and CMake's FindBLAS, which Ceres runs for
+# SuiteSparse, prefers ATLAS to the generic library. Linked, ATLAS's sgemm_ served every
+# BLAS call of the process, LibTorch's training steps included, whatever libblas.so.3
+# pointed at: 0.67 s a training step here against 0.55 s on OpenBLAS.
+set(BLA_VENDOR Generic)
 find_package(Ceres 2.1 REQUIRED)
+get_target_property(ceres_libraries Ceres::ceres INTERFACE_LINK_LIBRARIES)
+list(FILTER ceres_libraries EXCLUDE REGEX "/lib(f77blas|atlas)\\.so$")
+set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${ceres_libraries}")
 # Header-only Boost.Math: the TOMS 748 root bracketing of the interval ends.
 find_package(Boost 1.74 REQUIRED CONFIG)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)

@@ -20,6 +20,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     int steps = 4000, batch_size = 256, threads = 0, stride = 4, horizon = 16, kernel = 5;
     int attention_heads = UnetConfig{}.attention_heads, token_dim = UnetConfig{}.token_dim;
     int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
+    int blas_threads = DiffusionPolicyTrainer::Options{}.blas_threads;
     double learning_rate = 5e-4, validation_fraction = 0.05;
     uint64_t seed = 1;
     bool resume = false, force = false, json = false, goal_reached_only = false;
@@ -35,6 +36,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--learning-rate", args->learning_rate, "peak AdamW learning rate (default 5e-4)");
   cmd->add_option("--seed", args->seed, "seed of weights, batches and split (default 1)");
   cmd->add_option("--threads", args->threads, "LibTorch threads (default: all)");
+  cmd->add_option("--blas-threads", args->blas_threads,
+                  "OpenBLAS threads for LibTorch's matrix products (default 1; 0 leaves "
+                  "OpenBLAS's own pool, a thread a core, which competes with LibTorch's)");
   cmd->add_option("--validation-fraction", args->validation_fraction,
                   "trajectories held out for validation (default 0.05)");
   cmd->add_option("--validation-every", args->validation_every,
@@ -88,6 +92,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     o.learning_rate = args->learning_rate;
     o.seed = args->seed;
     o.threads = args->threads;
+    o.blas_threads = args->blas_threads;
     o.validation_every = args->validation_every;
     o.observation.max_obstacles = args->max_obstacles;
     if (!ParsePolicyFrame(args->frame, &o.observation.frame))
