@@ -19,12 +19,15 @@ find_package(OpenMP REQUIRED)
 # libatlas.so (libceres-dev pulls ATLAS in), and CMake's FindBLAS, which Ceres runs for
 # SuiteSparse, prefers ATLAS to the generic library. Linked, ATLAS's sgemm_ served every
 # BLAS call of the process, LibTorch's training steps included, whatever libblas.so.3
-# pointed at: 0.67 s a training step here against 0.55 s on OpenBLAS.
+# pointed at: 0.68 s a train-policy step here against 0.58 s on one OpenBLAS thread
+# (test/examples/cli_linkage_test.cc keeps ATLAS out).
 set(BLA_VENDOR Generic)
 find_package(Ceres 2.1 REQUIRED)
 get_target_property(ceres_libraries Ceres::ceres INTERFACE_LINK_LIBRARIES)
-list(FILTER ceres_libraries EXCLUDE REGEX "/lib(f77blas|atlas)\\.so$")
-set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${ceres_libraries}")
+if(ceres_libraries)
+  list(FILTER ceres_libraries EXCLUDE REGEX "/lib(f77blas|atlas)\\.so$")
+  set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${ceres_libraries}")
+endif()
 # Header-only Boost.Math: the TOMS 748 root bracketing of the interval ends.
 find_package(Boost 1.74 REQUIRED CONFIG)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
