@@ -9,6 +9,9 @@ packages=(
   libeigen3-dev libceres-dev librandom123-dev nlohmann-json3-dev libcli11-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libtorch-dev libopenblas0-pthread
+  # libblas.so and liblapack.so, which the build links (CMakeLists.txt: BLA_VENDOR
+  # Generic) so that the BLAS is the one Debian's alternatives name for libblas.so.3.
+  libblas-dev liblapack-dev
 )
 missing=()
 for p in "${packages[@]}"; do
