@@ -19,12 +19,14 @@
 // fixed count also keeps a training's bits from depending on the machine's core count.
 //
 // Looked up at run time (dlsym), so a process whose libblas.so.3 is another BLAS links
-// and runs unchanged: the calls then report that there is no OpenBLAS.
+// and runs unchanged: the calls then report that there is no OpenBLAS. They see
+// whether OpenBLAS is loaded, not which library serves sgemm_ (that is the build's
+// business: test/examples/cli_linkage_test.cc).
 #pragma once
 
 namespace glimpse {
 
-// OpenBLAS's current thread count, or 0 when this process's BLAS is not OpenBLAS.
+// OpenBLAS's current thread count, or 0 when no OpenBLAS is loaded in this process.
 int OpenBlasThreads();
 
 // Sets OpenBLAS's thread count (threads >= 1; the library caps it at its build's
