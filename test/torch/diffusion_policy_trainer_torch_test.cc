@@ -11,6 +11,7 @@
 #include <filesystem>
 
 #include "models/diffusion/noise_schedule.h"
+#include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/unet_forward.h"
 #include "test/inference/small_paper_dataset.h"
 
@@ -179,6 +180,22 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
     EXPECT_THAT(e.what(), ::testing::HasSubstr("run.ckpt"));
   }
   fs::remove_all(dir);
+}
+
+// Training sets OpenBLAS's pool to Options::blas_threads, and 0 leaves it alone.
+TEST(DiffusionPolicyTrainerTest, SetsTheBlasThreadsItIsGiven) {
+  const int original = OpenBlasThreads();
+  if (original == 0) GTEST_SKIP() << "libblas.so.3 is not OpenBLAS (scripts/setup.sh sets it)";
+  const TinyProblem& p = Problem();
+  DiffusionPolicyTrainer::Options o = TinyOptions(1);
+  ASSERT_EQ(SetOpenBlasThreads(2), 2);
+  DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
+  EXPECT_EQ(OpenBlasThreads(), 1);
+  o.blas_threads = 0;
+  ASSERT_EQ(SetOpenBlasThreads(2), 2);
+  DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
+  EXPECT_EQ(OpenBlasThreads(), 2);
+  SetOpenBlasThreads(original);
 }
 
 TEST(DiffusionPolicyTrainerTest, RefusesEmptyAndMismatchedDemonstrations) {
