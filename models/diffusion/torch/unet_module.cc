@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "models/diffusion/torch/unet_convolutions.h"
+
 namespace glimpse {
 namespace {
 
@@ -72,16 +74,16 @@ ResidualBlockImpl::ResidualBlockImpl(const UnetConfig& config, int in, int out) 
 }
 
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& cond) {
-  torch::Tensor h = Mish(norm0_(conv0_(x)));
+  torch::Tensor h = Mish(norm0_(SameConv1d(conv0_, x)));
   if (attention_) {
     h = h + attention_(h, cond);
-    h = Mish(norm1_(conv1_(h)));
+    h = Mish(norm1_(SameConv1d(conv1_, h)));
     return h + (residual_ ? residual_(x) : x);
   }
   const torch::Tensor film = film_(Mish(cond));  // [B, 2 out]
   const torch::Tensor scale = film.slice(1, 0, out_).unsqueeze(-1);
   const torch::Tensor bias = film.slice(1, out_, 2 * out_).unsqueeze(-1);
-  h = Mish(norm1_(conv1_(scale * h + bias)));
+  h = Mish(norm1_(SameConv1d(conv1_, scale * h + bias)));
   return h + (residual_ ? residual_(x) : x);
 }
 
@@ -178,9 +180,9 @@ torch::Tensor UnetModuleImpl::forward(const torch::Tensor& x, const torch::Tenso
     h = torch::cat({h, skips.back()}, 1);
     skips.pop_back();
     h = up_res_[ind].second(up_res_[ind].first(h, c), c);
-    h = upsample_[ind](h);
+    h = Upsample2x(upsample_[ind], h);
   }
-  h = final_out_(Mish(final_norm0_(final_conv0_(h))));
+  h = final_out_(Mish(final_norm0_(SameConv1d(final_conv0_, h))));
   return h.transpose(1, 2);
 }
 
