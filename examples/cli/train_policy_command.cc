@@ -77,15 +77,6 @@ void AddTrainPolicyCommand(CLI::App& app) {
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
-    const Dataset data = ReadDataset(args->data);
-    if (data.num_steps() == 0)
-      throw std::invalid_argument(args->data + ": the dataset has no recorded steps");
-    const AgentModel reference = PaperAgentModel();
-    if (args->expert_labels && data.info.policy != reference.policy->name())
-      throw std::invalid_argument(args->data + "/meta.json: field 'policy' is '" +
-                                  data.info.policy + "'; --expert-labels relabels data the " +
-                                  reference.policy->name() + " policy generated");
-
     DiffusionPolicyTrainer::Options o;
     o.steps = args->steps;
     o.batch_size = args->batch_size;
@@ -112,16 +103,28 @@ void AddTrainPolicyCommand(CLI::App& app) {
       o.unet.cond_tokens = o.observation.observation_steps;  // one token a frame
     o.policy.action_stride = args->stride;
     o.policy.executed_actions = args->executed;
+    o.checkpoint_path = checkpoint;
+    o.resume = args->resume;
+    // Every option is checked before the data load (tens of seconds for a large set).
+    std::string why;
+    if (!o.unet.IsValid(&why) || !o.IsValid(&why))
+      throw std::invalid_argument("train-policy: " + why);
+    if (args->executed < 1 || args->executed > args->horizon)
+      throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
+
+    const Dataset data = ReadDataset(args->data);
+    if (data.num_steps() == 0)
+      throw std::invalid_argument(args->data + ": the dataset has no recorded steps");
+    const AgentModel reference = PaperAgentModel();
+    if (args->expert_labels && data.info.policy != reference.policy->name())
+      throw std::invalid_argument(args->data + "/meta.json: field 'policy' is '" +
+                                  data.info.policy + "'; --expert-labels relabels data the " +
+                                  reference.policy->name() + " policy generated");
+
     o.policy.body_fixed_sensor = true;
     for (const Trajectory& tr : data.trajectories)
       for (const AgentState& x : tr.states)
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
-    o.checkpoint_path = checkpoint;
-    o.resume = args->resume;
-    std::string why;
-    if (!o.unet.IsValid(&why)) throw std::invalid_argument("train-policy: " + why);
-    if (args->executed < 1 || args->executed > args->horizon)
-      throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
                                      {"data_seed", data.info.seed},

@@ -560,6 +560,19 @@ TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
   EXPECT_FALSE(fs::exists(model));
 }
 
+// A bad trainer option is refused before the data is read: here the data does not
+// exist, so an error about the data would mean the option was checked after it.
+TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
+  const fs::path model = dir_ / "never.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --blas-threads -1"),
+                     "blas_threads = -1; must be >= 0");
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --steps 0"),
+                     "steps = 0; must be >= 1");
+  EXPECT_FALSE(fs::exists(model));
+}
+
 TEST_F(CliTest, EstimateBootstrapGivesIntervalsAroundTheEstimate) {
   const std::string args = "estimate --data " + Data().string() +
                            " --estimator cem+profile --params r_obs,theta_obs,p_obs "
