@@ -1,0 +1,329 @@
+// End-to-end tests of build/glimpse's diffusion-policy commands, train-policy and
+// rollout, on a tiny network: good input, and bad input giving a one-line error, a
+// non-zero exit and no output.
+#include <nlohmann/json.hpp>
+
+#include "inference/frechet_distance.h"
+#include "inference/policy_rollout.h"
+#include "inference/simulator.h"
+#include "test/examples/cli_test_fixture.h"
+
+namespace glimpse::cli_test {
+namespace {
+
+// The diffusion policy end to end, on a tiny network: train-policy writes a model that
+// rollout reads, and bad input gets a one-line error and no output.
+TEST_F(CliTest, TrainPolicyThenRollout) {
+  const fs::path model = dir_ / "tiny.gdp";
+  fs::remove(model);
+  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+                            " --steps 20 --down-dims 16,32 --frame-step 8 --threads 1 --json";
+  const CommandResult r = Glimpse(train);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["steps"], 20);
+  EXPECT_LT(j["validation_loss"].get<double>(), j["initial_validation_loss"].get<double>());
+  EXPECT_TRUE(fs::exists(model));
+  EXPECT_THAT(r.err, HasSubstr("step 20 / 20"));  // progress on stderr
+
+  // Never overwritten without --force; the existing checkpoint is not silently reused.
+  const std::string before = Slurp(model);
+  ExpectOneLineError(Glimpse(train), "already exists");
+  EXPECT_EQ(Slurp(model), before);
+  fs::remove(model);
+  ExpectOneLineError(Glimpse(train), "--resume");
+
+  const CommandResult again = Glimpse(train + " --force");
+  ASSERT_EQ(again.status, 0) << again.err;
+  const CommandResult resumed = Glimpse(train + " --resume --force");
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);
+
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 2 --threads 1 --seed 1000 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+  const auto k = nlohmann::json::parse(roll.out);
+  for (const char* field : {"goal_rate", "collision_rate", "proximity_rate", "left_world_rate"}) {
+    for (const auto& rates : {k, k["reference"]}) {
+      EXPECT_GE(rates[field].get<double>(), 0.0) << field;
+      EXPECT_LE(rates[field].get<double>(), 1.0) << field;
+    }
+  }
+  // With seed 1000 the reference reaches the goal on the first layout and not on the
+  // second (it ends 28 short), so the split below has one roll-out on each side.
+  EXPECT_EQ(k["reference"]["goal_rate"].get<double>(), 0.5);
+  EXPECT_EQ(k["frechet_normalized"]["per_trajectory"].size(), 2u);
+  EXPECT_GE(k["frechet_normalized"]["mean"].get<double>(), 0.0);
+  EXPECT_TRUE(k["frechet_normalized"]["std"].is_number());
+  // The same seed gives the same roll-outs on one and two threads, in batches of 8
+  // (the default) and of 1; --out changes nothing printed.
+  const fs::path out = dir_ / "rollouts";
+  fs::remove_all(out);
+  const std::string two_threads = "rollout --model " + model.string() +
+                                  " --trajectories 2 --threads 2 --batch 1 --seed 1000 --json "
+                                  "--out " + out.string();
+  const CommandResult two = Glimpse(two_threads);
+  ASSERT_EQ(two.status, 0) << two.err;
+  auto a = nlohmann::json::parse(two.out), b = k;
+  EXPECT_EQ(a["batch"], 1);
+  EXPECT_EQ(b["batch"], 8);
+  for (auto* j : {&a, &b}) {
+    j->erase("decisions_per_second");
+    j->erase("batch");
+  }
+  EXPECT_EQ(a, b);
+  // The second layout alone (--first-layout 1) is the second layout of the run.
+  const CommandResult second = Glimpse("rollout --model " + model.string() +
+                                       " --trajectories 1 --first-layout 1 --threads 1 "
+                                       "--seed 1000 --json");
+  ASSERT_EQ(second.status, 0) << second.err;
+  const auto s = nlohmann::json::parse(second.out);
+  EXPECT_EQ(s["first_layout"], 1);
+  EXPECT_EQ(s["frechet_normalized"]["per_trajectory"][0],
+            k["frechet_normalized"]["per_trajectory"][1]);
+  EXPECT_EQ(s["reference"]["reached_goal"][0], k["reference"]["reached_goal"][1]);
+
+  // The written roll-outs are the ones measured: against `simulate` with the same seed
+  // (the reference's layouts and draws) they give the printed Frechet distances.
+  const Dataset learned = ReadDataset(out.string());
+  ASSERT_EQ(learned.trajectories.size(), 2u);
+  EXPECT_EQ(learned.info.policy, "diffusion");
+  EXPECT_EQ(learned.info.dynamics, "displacement");
+  // The likelihood cannot score states the unicycle did not produce: estimate refuses.
+  ExpectOneLineError(Glimpse("estimate --data " + out.string() + " --params r_obs"),
+                     "meta.json: field 'dynamics' is 'displacement'");
+  // Nor can the reference's noise-free moves relabel them: they are not its data.
+  ExpectOneLineError(Glimpse("train-policy --data " + out.string() + " --out " +
+                             (dir_ / "relabelled.gdp").string() + " --expert-labels"),
+                     "meta.json: field 'policy' is 'diffusion'");
+  EXPECT_FALSE(fs::exists(dir_ / "relabelled.gdp"));
+  EXPECT_EQ(learned.info.seed, 1000u);
+  Scenario scenario = MakeScenario("paper-policy");
+  scenario.trajectories = 2;
+  SimulationOptions options;
+  options.seed = 1000;
+  const Dataset reference = SimulateScenario(scenario, PaperAgentModel(), options);
+  for (size_t i = 0; i < 2; ++i) {
+    const Trajectory& l = learned.trajectories[i];
+    const Trajectory& r = reference.trajectories[i];
+    ASSERT_EQ(l.world.obstacles.size(), r.world.obstacles.size());
+    for (size_t o = 0; o < l.world.obstacles.size(); ++o)
+      EXPECT_EQ(l.world.obstacles[o].CentreAt(0.0), r.world.obstacles[o].CentreAt(0.0));
+    std::vector<Vec2> pl, pr;
+    for (const AgentState& x : l.states) pl.push_back(x.position);
+    for (const AgentState& x : r.states) pr.push_back(x.position);
+    EXPECT_NEAR(NormalizedFrechet(pl, pr, l.world.start.position, l.world.goal),
+                k["frechet_normalized"]["per_trajectory"][i].get<double>(), 1e-9);
+  }
+  // The split by the reference's success is over exactly the layouts where the
+  // simulated reference ends at the goal.
+  double sum = 0.0;
+  int reached = 0;
+  for (size_t i = 0; i < 2; ++i) {
+    const Trajectory& r = reference.trajectories[i];
+    const bool at_goal = r.world.GoalReached(r.states.back().position);
+    EXPECT_EQ(k["reference"]["reached_goal"][i].get<bool>(), at_goal);
+    // The learned outcomes are those of the written roll-outs.
+    const Trajectory& l = learned.trajectories[i];
+    const TrajectoryMetrics m = MeasureTrajectory(l.world, l.states, scenario.h, {});
+    EXPECT_EQ(k["reached_goal"][i].get<bool>(), m.reached_goal);
+    EXPECT_EQ(k["collided"][i].get<bool>(), m.collided);
+    EXPECT_EQ(k["left_world"][i].get<bool>(), m.left_world);
+    const TrajectoryMetrics mr = MeasureTrajectory(r.world, r.states, scenario.h, {});
+    EXPECT_EQ(k["reference"]["collided"][i].get<bool>(), mr.collided);
+    EXPECT_EQ(k["reference"]["left_world"][i].get<bool>(), mr.left_world);
+    if (!at_goal) continue;
+    sum += k["frechet_normalized"]["per_trajectory"][i].get<double>();
+    ++reached;
+  }
+  const auto& split = k["frechet_normalized"]["where_reference_reached_goal"];
+  EXPECT_EQ(split["trajectories"].get<int>(), reached);
+  EXPECT_NEAR(split["mean"].get<double>(), sum / reached, 1e-12);
+  // The floor under a roll-out that reaches the goal: 0 where the reference did; on the
+  // second layout (28 short of the goal, 13 beyond its tolerance of 15, of a 583-unit
+  // start-goal line) about 2.2, and a path that follows the reference and then steps to
+  // the edge of the goal's disc attains it.
+  const auto& floor = k["frechet_normalized"]["floor_reaching_goal"];
+  ASSERT_EQ(floor["per_trajectory"].size(), 2u);
+  EXPECT_EQ(floor["per_trajectory"][0].get<double>(), 0.0);
+  EXPECT_NEAR(floor["per_trajectory"][1].get<double>(), 2.2, 0.2);
+  EXPECT_NEAR(floor["mean"].get<double>(), floor["per_trajectory"][1].get<double>() / 2, 1e-12);
+  {
+    const Trajectory& r = reference.trajectories[1];
+    std::vector<Vec2> pr, reaching;
+    for (const AgentState& x : r.states) pr.push_back(x.position);
+    reaching = pr;
+    const Vec2 away = (pr.back() - r.world.goal).normalized();
+    reaching.push_back(r.world.goal + r.world.goal_tolerance * away);
+    ASSERT_TRUE(r.world.GoalReached(reaching.back()));
+    EXPECT_NEAR(NormalizedFrechet(reaching, pr, r.world.start.position, r.world.goal),
+                floor["per_trajectory"][1].get<double>(), 1e-9);
+  }
+  // An existing folder is never replaced without --force, and is left as it was.
+  const std::string written = Slurp(out / "trajectories.csv");
+  ExpectOneLineError(Glimpse(two_threads), "already exists");
+  EXPECT_EQ(Slurp(out / "trajectories.csv"), written);
+
+  // The split by a start no obstacle covers. Seed 1000's first two layouts keep
+  // their obstacles off the start; seed 2000's first puts one on it (counted here from
+  // the drawn layout, not from the roll-out), so its split is empty.
+  const auto& clear = k["frechet_normalized"]["where_start_clear"];
+  EXPECT_EQ(clear["trajectories"].get<int>(), 2);
+  EXPECT_NEAR(clear["mean"].get<double>(), k["frechet_normalized"]["mean"].get<double>(), 1e-12);
+  EXPECT_FALSE(k["started_in_obstacle"][0].get<bool>());
+  const World covered = DrawLayout(scenario, 2000, 0);
+  bool on_start = false;
+  for (const Obstacle& o : covered.obstacles)
+    on_start |= (o.CentreAt(0.0) - covered.start.position).norm() < o.radius();
+  ASSERT_TRUE(on_start);
+  const CommandResult first = Glimpse("rollout --model " + model.string() +
+                                      " --trajectories 1 --threads 1 --seed 2000 --json");
+  ASSERT_EQ(first.status, 0) << first.err;
+  const auto f = nlohmann::json::parse(first.out);
+  EXPECT_TRUE(f["started_in_obstacle"][0].get<bool>());
+  EXPECT_TRUE(f["reference"]["started_in_obstacle"][0].get<bool>());
+  EXPECT_TRUE(f["collided"][0].get<bool>());
+  EXPECT_EQ(f["frechet_normalized"]["where_start_clear"]["trajectories"].get<int>(), 0);
+  EXPECT_TRUE(f["frechet_normalized"]["where_start_clear"]["mean"].is_null());
+}
+
+// --conditioning cross_attention is recorded in the model file, and rollout runs the
+// network the file describes.
+TEST_F(CliTest, TrainPolicyWithCrossAttentionThenRollout) {
+  const fs::path model = dir_ / "attention.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+                            " --steps 20 --down-dims 16,32 --frame-step 8 --threads 1 --json" +
+                            " --conditioning cross_attention --attention-heads 2 --token-dim 8";
+  const CommandResult r = Glimpse(train);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_LT(j["validation_loss"].get<double>(), j["initial_validation_loss"].get<double>());
+  const std::string bytes = Slurp(model);
+  EXPECT_THAT(bytes, HasSubstr(R"("conditioning":"cross_attention")"));
+  EXPECT_THAT(bytes, HasSubstr(R"("attention_heads":2)"));
+  EXPECT_THAT(bytes, HasSubstr(R"("cond_tokens":2)"));  // one token per observation frame
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 1 --threads 1 --seed 3 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+  const auto k = nlohmann::json::parse(roll.out);
+  EXPECT_GE(k["goal_rate"].get<double>(), 0.0);
+  EXPECT_LE(k["goal_rate"].get<double>(), 1.0);
+
+  const fs::path never = dir_ / "never_attention.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " + never.string() +
+                             " --conditioning attention"),
+                     "--conditioning 'attention'");
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " + never.string() +
+                             " --conditioning cross_attention --attention-heads 3"),
+                     "attention_heads = 3");
+  EXPECT_FALSE(fs::exists(never));
+}
+
+// --frame agent is recorded in the model file and rolled out; --goal-reached-only
+// says how many trajectories it kept and refuses a dataset where none reached the goal.
+TEST_F(CliTest, TrainPolicyInTheAgentFrameFromGoalReachingTrajectories) {
+  const fs::path model = dir_ / "agent.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  const CommandResult r = Glimpse("train-policy --data " + Data().string() + " --out " +
+                                  model.string() + " --steps 2 --down-dims 16,32 --frame-step 8" +
+                                  " --threads 1 --frame agent --goal-reached-only");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("3 of 3 trajectories reached the goal"));
+  EXPECT_THAT(Slurp(model), HasSubstr(R"("frame":"agent")"));
+  const CommandResult roll = Glimpse("rollout --model " + model.string() +
+                                     " --trajectories 1 --threads 1 --seed 3 --json");
+  ASSERT_EQ(roll.status, 0) << roll.err;
+
+  const fs::path never = dir_ / "never_agent.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " +
+                             never.string() + " --frame body"),
+                     "--frame 'body'");
+  const fs::path stuck = dir_ / "stuck";
+  WriteStandingStill(stuck, 2, 3);
+  ExpectOneLineError(Glimpse("train-policy --data " + stuck.string() + " --out " + never.string() +
+                             " --goal-reached-only"),
+                     "no training trajectory reached the goal");
+  EXPECT_FALSE(fs::exists(never));
+}
+
+TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
+  ExpectOneLineError(Glimpse("rollout --model " + (dir_ / "none.gdp").string()), "none.gdp");
+  const fs::path junk = dir_ / "junk.gdp";
+  std::ofstream(junk) << "not a model";
+  ExpectOneLineError(Glimpse("rollout --model " + junk.string()), "junk.gdp");
+
+  // A model whose network expects another observation size than its encoder gives.
+  const fs::path model = dir_ / "shape.gdp";
+  fs::remove(model);
+  fs::remove(model.string() + ".ckpt");
+  ASSERT_EQ(Glimpse("train-policy --data " + Data().string() + " --out " + model.string() +
+                    " --steps 2 --down-dims 16,32 --frame-step 8 --threads 1")
+                .status,
+            0);
+  std::string bytes = Slurp(model);
+  const size_t at = bytes.find("\"max_obstacles\":5");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 16] = '4';
+  const fs::path other = dir_ / "other.gdp";
+  std::ofstream(other, std::ios::binary) << bytes;
+  ExpectOneLineError(Glimpse("rollout --model " + other.string()), "cond_dim");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --sampler fast"),
+                     "sampler 'fast'");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --r-obs -3"), "r_obs");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --executed-actions 99"),
+                     "executed_actions = 99");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --batch 0"),
+                     "--batch = 0");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --samples 0"),
+                     "--samples = 0");
+  ExpectOneLineError(
+      Glimpse("rollout --model " + model.string() + " --samples 3 --consensus median"),
+      "consensus = 'median'");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --first-layout 3 --out " +
+                             (dir_ / "parts").string()),
+                     "--out writes layouts from 0");
+  EXPECT_FALSE(fs::exists(dir_ / "parts"));
+  // Several samples a decision: recorded in the JSON, and a different policy.
+  const std::string one_layout =
+      "rollout --model " + model.string() + " --trajectories 1 --threads 1 --seed 1000 --json";
+  const CommandResult plain = Glimpse(one_layout), medoid = Glimpse(one_layout + " --samples 3");
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  ASSERT_EQ(medoid.status, 0) << medoid.err;
+  const auto p = nlohmann::json::parse(plain.out), m = nlohmann::json::parse(medoid.out);
+  EXPECT_EQ(p["samples"], 1);
+  EXPECT_FALSE(p.contains("consensus"));
+  EXPECT_EQ(m["samples"], 3);
+  EXPECT_EQ(m["consensus"], "medoid");
+  EXPECT_NE(p["frechet_normalized"]["per_trajectory"], m["frechet_normalized"]["per_trajectory"]);
+}
+
+TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {
+  const fs::path model = dir_ / "never.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string()),
+                     "nodata");
+  const fs::path empty = dir_ / "empty";
+  WriteStandingStill(empty, 1, 1);
+  ExpectOneLineError(Glimpse("train-policy --data " + empty.string() + " --out " + model.string()),
+                     "trajectory 0 has 1 states");
+  EXPECT_FALSE(fs::exists(model));
+}
+
+// A bad trainer option is refused before the data is read: here the data does not
+// exist, so an error about the data would mean the option was checked after it.
+TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
+  const fs::path model = dir_ / "never.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --blas-threads -1"),
+                     "blas_threads = -1; must be >= 0");
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --steps 0"),
+                     "steps = 0; must be >= 1");
+  EXPECT_FALSE(fs::exists(model));
+}
+
+}  // namespace
+}  // namespace glimpse::cli_test
