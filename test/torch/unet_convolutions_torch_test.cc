@@ -23,7 +23,8 @@ struct Gradients {
 
 // y = f(x) and the gradients of sum(y * g), with g fixed by the seed.
 template <typename Module, typename F>
-Gradients RunAndDifferentiate(Module& m, const torch::Tensor& x0, F f, bool input_gradient = true) {
+Gradients RunAndDifferentiate(Module& m, const torch::Tensor& x0, F f,
+                              bool input_gradient = true) {
   torch::Tensor x = x0.clone().set_requires_grad(input_gradient);
   for (auto& p : m->parameters()) p.mutable_grad() = torch::Tensor();
   torch::Tensor y = f(x);
@@ -39,10 +40,10 @@ void ExpectSameConvAgrees(int in, int out, int kernel, int length, bool input_gr
   torch::manual_seed(in + out + kernel + length);
   nn::Conv1d conv(nn::Conv1dOptions(in, out, kernel).padding(kernel / 2));
   const torch::Tensor x = torch::randn({7, in, length});
-  const Gradients ours = RunAndDifferentiate(conv, x, [&](const torch::Tensor& v) { return SameConv1d(conv, v); },
-                             input_gradient);
-  const Gradients theirs = RunAndDifferentiate(conv, x, [&](const torch::Tensor& v) { return conv(v); },
-                               input_gradient);
+  auto reordered = [&](const torch::Tensor& v) { return SameConv1d(conv, v); };
+  auto module = [&](const torch::Tensor& v) { return conv(v); };
+  const Gradients ours = RunAndDifferentiate(conv, x, reordered, input_gradient);
+  const Gradients theirs = RunAndDifferentiate(conv, x, module, input_gradient);
   EXPECT_LT(RelativeDifference(ours.y, theirs.y), kAgreement);
   if (input_gradient) {
     EXPECT_LT(RelativeDifference(ours.dx, theirs.dx), kAgreement);
@@ -68,11 +69,12 @@ TEST(SameConv1dTest, WeightGradientHasTheSameBitsOnOneAndTwoThreads) {
   torch::manual_seed(3);
   nn::Conv1d conv(nn::Conv1dOptions(32, 48, 5).padding(2));
   const torch::Tensor x = torch::randn({64, 32, 4});
+  auto reordered = [&](const torch::Tensor& v) { return SameConv1d(conv, v); };
   const int threads = at::get_num_threads();
   at::set_num_threads(1);
-  const Gradients one = RunAndDifferentiate(conv, x, [&](const torch::Tensor& v) { return SameConv1d(conv, v); });
+  const Gradients one = RunAndDifferentiate(conv, x, reordered);
   at::set_num_threads(2);
-  const Gradients two = RunAndDifferentiate(conv, x, [&](const torch::Tensor& v) { return SameConv1d(conv, v); });
+  const Gradients two = RunAndDifferentiate(conv, x, reordered);
   at::set_num_threads(threads);
   EXPECT_TRUE(torch::equal(one.dw, two.dw));
 }
@@ -97,8 +99,10 @@ TEST(Upsample2xTest, MatchesConvTranspose1d) {
     torch::manual_seed(length);
     nn::ConvTranspose1d up(nn::ConvTranspose1dOptions(12, 10, 4).stride(2).padding(1));
     const torch::Tensor x = torch::randn({5, 12, length});
-    const Gradients ours = RunAndDifferentiate(up, x, [&](const torch::Tensor& v) { return Upsample2x(up, v); });
-    const Gradients theirs = RunAndDifferentiate(up, x, [&](const torch::Tensor& v) { return up(v); });
+    auto reordered = [&](const torch::Tensor& v) { return Upsample2x(up, v); };
+    auto module = [&](const torch::Tensor& v) { return up(v); };
+    const Gradients ours = RunAndDifferentiate(up, x, reordered);
+    const Gradients theirs = RunAndDifferentiate(up, x, module);
     ASSERT_EQ(ours.y.sizes(), theirs.y.sizes());
     EXPECT_LT(RelativeDifference(ours.y, theirs.y), kAgreement);
     EXPECT_LT(RelativeDifference(ours.dx, theirs.dx), kAgreement);

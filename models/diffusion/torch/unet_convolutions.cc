@@ -29,8 +29,7 @@ torch::Tensor WeightGradient(const torch::Tensor& x, const torch::Tensor& dy, in
   const int64_t width = in * kernel, part = (width + kParts - 1) / kParts;
   at::parallel_for(0, kParts, 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
-      const int64_t lo = i * part, n = std::min(width, lo + part) - lo;
-      if (n <= 0) continue;
+      const int64_t lo = i * part, n = std::min(width, lo + part) - lo;  // > 0: width >= 3
       torch::Tensor slice = gradient.narrow(1, lo, n);
       torch::mm_out(slice, rows, columns.narrow(1, lo, n));
     }
