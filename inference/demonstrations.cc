@@ -77,7 +77,7 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
         part.actions.push_back(static_cast<float>(to.position.y() - from.position.y()));
         part.actions.push_back(static_cast<float>(WrapAngle(to.psi - from.psi)));
       }
-      ActionsToPolicyFrame(enc, now, std::span<float>(part.actions).subspan(first));
+      ActionsToPolicyFrame(enc, now, tr.world.goal, std::span<float>(part.actions).subspan(first));
       part.trajectory.push_back(id);
     }
   });

@@ -57,8 +57,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--max-obstacles", args->max_obstacles,
                   "nearest detected obstacles encoded (default 5)");
   cmd->add_option("--frame", args->frame,
-                  "world (default) or agent: the frame of observations and actions "
-                  "(agent: origin at the agent, x along its sensor)");
+                  "world (default), agent or goal: the frame of observations and actions "
+                  "(agent: origin at the agent, x along its sensor; goal: x towards the "
+                  "goal)");
   cmd->add_option("--frame-step", args->frame_step, "use every k-th step as a sample (default 1)");
   cmd->add_flag("--goal-reached-only", args->goal_reached_only,
                 "learn only from trajectories that reached the goal (after the split)");
@@ -88,7 +89,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     o.observation.max_obstacles = args->max_obstacles;
     if (!ParsePolicyFrame(args->frame, &o.observation.frame))
       throw std::invalid_argument("train-policy: --frame '" + args->frame +
-                                  "'; must be world or agent");
+                                  "'; must be world, agent or goal");
     o.unet.horizon = args->horizon;
     o.unet.kernel_size = args->kernel;
     o.unet.down_dims.clear();

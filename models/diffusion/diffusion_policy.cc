@@ -98,7 +98,7 @@ void DiffusionPolicy::PlanBatch(std::span<const std::span<const ObservationFrame
   for (size_t i = 0; i < count; ++i) {
     const std::span<float> a = actions.subspan(i * n, n);
     model_->normalizer.Unnormalize(a);
-    ActionsToWorld(model_->observation, histories[i].back().state, a);
+    ActionsToWorld(model_->observation, histories[i].back().state, histories[i].back().goal, a);
   }
 }
 

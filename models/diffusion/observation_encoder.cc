@@ -9,12 +9,18 @@
 namespace glimpse {
 
 const char* PolicyFrameName(PolicyFrame frame) {
-  return frame == PolicyFrame::kAgent ? "agent" : "world";
+  switch (frame) {
+    case PolicyFrame::kAgent: return "agent";
+    case PolicyFrame::kGoal: return "goal";
+    case PolicyFrame::kWorld: break;
+  }
+  return "world";
 }
 
 bool ParsePolicyFrame(const std::string& name, PolicyFrame* frame) {
   if (name == "world") *frame = PolicyFrame::kWorld;
   else if (name == "agent") *frame = PolicyFrame::kAgent;
+  else if (name == "goal") *frame = PolicyFrame::kGoal;
   else return false;
   return true;
 }
@@ -33,15 +39,32 @@ bool ObservationEncoderConfig::IsValid(std::string* why) const {
   return true;
 }
 
+namespace {
+
+// The policy frame's turn from the world at the decision `now` (goal: the world's goal).
+double FrameTurn(PolicyFrame frame, const AgentState& now, const Vec2& goal) {
+  switch (frame) {
+    case PolicyFrame::kAgent: return now.psi;
+    case PolicyFrame::kGoal: {
+      const Vec2 to = goal - now.position;
+      return std::atan2(to.y(), to.x());
+    }
+    case PolicyFrame::kWorld: break;
+  }
+  return 0.0;
+}
+
+}  // namespace
+
 void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
                  const ObservationEncoderConfig& config, std::span<float> out) {
   if (out.size() != static_cast<size_t>(config.frame_dim()))
     throw std::invalid_argument("EncodeFrame: output has " + std::to_string(out.size()) +
                                 " floats; frame_dim is " + std::to_string(config.frame_dim()));
-  const bool agent = config.frame == PolicyFrame::kAgent;
-  // World: the identity frame; agent: the frame at `now`.
-  const LocalFrame view = agent ? LocalFrame(now.position, now.psi) : LocalFrame(Vec2::Zero(), 0.0);
-  const double turn = agent ? now.psi : 0.0;
+  // World: the identity frame; agent and goal: a frame at `now`'s position.
+  const bool agent = config.frame != PolicyFrame::kWorld;
+  const double turn = FrameTurn(config.frame, now, frame.goal);
+  const LocalFrame view = agent ? LocalFrame(now.position, turn) : LocalFrame(Vec2::Zero(), 0.0);
   const Vec2 p = frame.state.position;
   const Vec2 at = view(p) / config.position_scale;
   // Offsets are from the frame's own position in the world frame, from the decision's
@@ -103,12 +126,12 @@ namespace {
 
 template <bool kToWorld>
 void RotateActions(const ObservationEncoderConfig& config, const AgentState& now,
-                   std::span<float> actions) {
+                   const Vec2& goal, std::span<float> actions) {
   if (actions.size() % 3 != 0)
     throw std::invalid_argument("actions: " + std::to_string(actions.size()) +
                                 " floats are not (dx, dy, dpsi) triples");
   if (config.frame == PolicyFrame::kWorld) return;
-  const LocalFrame view(now.position, now.psi);
+  const LocalFrame view(now.position, FrameTurn(config.frame, now, goal));
   for (size_t i = 0; i < actions.size(); i += 3) {
     const Vec2 d(actions[i], actions[i + 1]);
     const Vec2 r = kToWorld ? view.Unrotate(d) : view.Rotate(d);
@@ -120,13 +143,13 @@ void RotateActions(const ObservationEncoderConfig& config, const AgentState& now
 }  // namespace
 
 void ActionsToPolicyFrame(const ObservationEncoderConfig& config, const AgentState& now,
-                          std::span<float> actions) {
-  RotateActions<false>(config, now, actions);
+                          const Vec2& goal, std::span<float> actions) {
+  RotateActions<false>(config, now, goal, actions);
 }
 
 void ActionsToWorld(const ObservationEncoderConfig& config, const AgentState& now,
-                    std::span<float> actions) {
-  RotateActions<true>(config, now, actions);
+                    const Vec2& goal, std::span<float> actions) {
+  RotateActions<true>(config, now, goal, actions);
 }
 
 }  // namespace glimpse

@@ -18,6 +18,13 @@
 // rotated. The reference policy is invariant under moving and turning the whole
 // scene, and this frame gives the network that invariance instead of making it learn
 // it; action displacements (dx, dy) are forward and leftward, dpsi unchanged.
+//
+// PolicyFrame::kGoal is the same with x along the direction from the current position
+// to the goal instead of psi (angles, goal and obstacle offsets and actions all turned
+// by it; at the goal itself the world's x). Invariant in the same way, it does not
+// tie obstacle offsets to the sensor's heading: an obstacle in a wider cone than the
+// training one lies at offsets the network has seen at other headings, where in the
+// agent frame it lies outside every offset it has seen.
 #pragma once
 
 #include <span>
@@ -35,8 +42,8 @@ struct ObservationFrame {
   std::vector<DetectedObstacle> detected;
 };
 
-enum class PolicyFrame { kWorld, kAgent };
-const char* PolicyFrameName(PolicyFrame frame);                // "world", "agent"
+enum class PolicyFrame { kWorld, kAgent, kGoal };
+const char* PolicyFrameName(PolicyFrame frame);  // "world", "agent", "goal"
 bool ParsePolicyFrame(const std::string& name, PolicyFrame* frame);
 
 struct ObservationEncoderConfig {
@@ -53,7 +60,7 @@ struct ObservationEncoderConfig {
 };
 
 // Writes config.frame_dim() floats to `out`; `now` is the agent's state at the
-// decision (the origin of PolicyFrame::kAgent; kWorld ignores it).
+// decision (the origin of PolicyFrame::kAgent and kGoal; kWorld ignores it).
 void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
                  const ObservationEncoderConfig& config, std::span<float> out);
 // The frame seen from its own state.
@@ -66,10 +73,11 @@ void EncodeHistory(std::span<const ObservationFrame> history,
                    const ObservationEncoderConfig& config, std::span<float> out);
 
 // Action displacements (dx, dy, dpsi) triples, in place: from the world into the
-// policy's frame at `now`, and back. Identities for PolicyFrame::kWorld.
+// policy's frame at `now` (with the world's `goal`, which kGoal turns to), and back.
+// Identities for PolicyFrame::kWorld.
 void ActionsToPolicyFrame(const ObservationEncoderConfig& config, const AgentState& now,
-                          std::span<float> actions);
+                          const Vec2& goal, std::span<float> actions);
 void ActionsToWorld(const ObservationEncoderConfig& config, const AgentState& now,
-                    std::span<float> actions);
+                    const Vec2& goal, std::span<float> actions);
 
 }  // namespace glimpse

@@ -115,6 +115,9 @@ TEST_F(DiffusionModelFileTest, FrameRoundTripsOldFilesAreWorldAndUnknownIsRefuse
   m.observation.frame = PolicyFrame::kAgent;
   WriteDiffusionModel(Path("agent.gdp"), m, false);
   EXPECT_EQ(ReadDiffusionModel(Path("agent.gdp")).observation.frame, PolicyFrame::kAgent);
+  m.observation.frame = PolicyFrame::kGoal;
+  WriteDiffusionModel(Path("goal.gdp"), m, false);
+  EXPECT_EQ(ReadDiffusionModel(Path("goal.gdp")).observation.frame, PolicyFrame::kGoal);
 
   WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
   const std::string good = Bytes(Path("m.gdp"));

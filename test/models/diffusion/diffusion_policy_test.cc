@@ -59,10 +59,10 @@ TEST(DiffusionPolicyTest, TemperatureZeroIgnoresTheDraws) {
   EXPECT_NE(Decide(hot, Normals(hot, 1)), Decide(hot, Normals(hot, 2)));
 }
 
-// In the agent frame, moving and turning the whole scene turns the planned world
-// displacements with it and leaves the turns (dpsi) alone; in the world frame it does
-// not, so the check can fail.
-TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
+// In the agent and goal frames, moving and turning the whole scene turns the planned
+// world displacements with it and leaves the turns (dpsi) alone; in the world frame it
+// does not, so the check can fail.
+TEST(DiffusionPolicyTest, AgentAndGoalFramePlansTurnWithTheScene) {
   std::vector<ObservationFrame> h = History();
   h[1].state.position = Vec2(103, 121);
   h[1].state.phi = h[1].state.psi = 0.3;
@@ -76,7 +76,7 @@ TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
     f.goal = by_turn.Rotate(f.goal) + Vec2(20, -300);
     for (DetectedObstacle& o : f.detected) o.centre = by_turn.Rotate(o.centre) + Vec2(20, -300);
   }
-  for (PolicyFrame frame : {PolicyFrame::kAgent, PolicyFrame::kWorld}) {
+  for (PolicyFrame frame : {PolicyFrame::kAgent, PolicyFrame::kGoal, PolicyFrame::kWorld}) {
     DiffusionModel m = SmallDiffusionModel();
     m.observation.frame = frame;
     DiffusionPolicy policy(m, "ddim-10");
@@ -90,8 +90,8 @@ TEST(DiffusionPolicyTest, AgentFramePlansTurnWithTheScene) {
       largest = std::max({largest, std::abs(b[i] - expected.x()), std::abs(b[i + 1] - expected.y()),
                           std::abs(static_cast<double>(b[i + 2] - a[i + 2]))});
     }
-    if (frame == PolicyFrame::kAgent) EXPECT_LT(largest, 1e-3);
-    else EXPECT_GT(largest, 0.05);
+    if (frame == PolicyFrame::kWorld) EXPECT_GT(largest, 0.05);
+    else EXPECT_LT(largest, 1e-3) << PolicyFrameName(frame);
   }
 }
 

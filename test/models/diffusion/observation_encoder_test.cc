@@ -86,8 +86,9 @@ TEST(ObservationEncoderTest, AgentFrameByHand) {
 }
 
 // Moving and turning the whole scene (agent, goal, obstacles, history) changes nothing
-// the policy sees in the agent frame, and changes what it sees in the world frame.
-TEST(ObservationEncoderTest, AgentFrameIsInvariantToMovingTheWholeScene) {
+// the policy sees in the agent and goal frames, and changes what it sees in the world
+// frame.
+TEST(ObservationEncoderTest, AgentAndGoalFramesAreInvariantToMovingTheWholeScene) {
   std::vector<ObservationFrame> h(2);
   h[0].state.position = Vec2(100, 80);
   h[0].state.phi = h[0].state.psi = 0.3;
@@ -109,7 +110,7 @@ TEST(ObservationEncoderTest, AgentFrameIsInvariantToMovingTheWholeScene) {
     f.goal = move(f.goal);
     for (DetectedObstacle& o : f.detected) o.centre = move(o.centre);
   }
-  for (PolicyFrame frame : {PolicyFrame::kAgent, PolicyFrame::kWorld}) {
+  for (PolicyFrame frame : {PolicyFrame::kAgent, PolicyFrame::kGoal, PolicyFrame::kWorld}) {
     ObservationEncoderConfig c;
     c.frame = frame;
     std::vector<float> a(c.cond_dim()), b(c.cond_dim());
@@ -117,8 +118,8 @@ TEST(ObservationEncoderTest, AgentFrameIsInvariantToMovingTheWholeScene) {
     EncodeHistory(moved, c, b);
     double largest = 0;
     for (size_t i = 0; i < a.size(); ++i) largest = std::max<double>(largest, std::abs(a[i] - b[i]));
-    if (frame == PolicyFrame::kAgent) EXPECT_LT(largest, 1e-5);
-    else EXPECT_GT(largest, 0.1);
+    if (frame == PolicyFrame::kWorld) EXPECT_GT(largest, 0.1);
+    else EXPECT_LT(largest, 1e-5) << PolicyFrameName(frame);
   }
 }
 
@@ -130,20 +131,69 @@ TEST(ObservationEncoderTest, ActionsRotateIntoTheAgentFrameAndBack) {
   now.psi = kPi / 2;
   std::vector<float> a = {0, 2, 0.1f, -3, 0, -0.2f};  // forward 2; then 3 to the left
   const std::vector<float> world = a;
-  ActionsToPolicyFrame(c, now, a);
+  ActionsToPolicyFrame(c, now, Vec2(5, 9), a);
   const std::vector<float> expected = {2, 0, 0.1f, 0, 3, -0.2f};
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], expected[i], 1e-6) << i;
-  ActionsToWorld(c, now, a);
+  ActionsToWorld(c, now, Vec2(5, 9), a);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], world[i], 1e-6) << i;
   c.frame = PolicyFrame::kWorld;
-  ActionsToPolicyFrame(c, now, a);
+  ActionsToPolicyFrame(c, now, Vec2(5, 9), a);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], world[i], 1e-6) << i;
   std::vector<float> not_triples(4);
-  EXPECT_THROW(ActionsToWorld(c, now, not_triples), std::invalid_argument);
+  EXPECT_THROW(ActionsToWorld(c, now, Vec2(5, 9), not_triples), std::invalid_argument);
+}
+
+// The goal frame by hand: the agent at (100, 100) heading 0.3, the goal straight above
+// it at (100, 420), so x points along the world's +y (a turn of pi / 2): the goal lies
+// 320 ahead, an obstacle 10 to the world's right of the agent (+x) lies 10 to the
+// frame's right (-y), and the heading is 0.3 - pi / 2 in it. Unlike the agent frame,
+// turning the sensor alone changes only the two heading features.
+TEST(ObservationEncoderTest, GoalFrameByHand) {
+  ObservationEncoderConfig c;
+  c.frame = PolicyFrame::kGoal;
+  c.max_obstacles = 1;
+  c.position_scale = 100.0;
+  c.obstacle_scale = 10.0;
+  ObservationFrame f;
+  f.state.position = Vec2(100, 100);
+  f.state.phi = f.state.psi = 0.3;
+  f.goal = Vec2(100, 420);
+  f.detected = {{Vec2(110, 100), 5.0}};
+  std::vector<float> out(c.frame_dim());
+  EncodeFrame(f, c, out);
+  const double heading = 0.3 - kPi / 2;
+  const std::vector<double> expected = {0, 0, std::cos(heading), std::sin(heading),
+                                        std::cos(heading), std::sin(heading), 3.2, 0,
+                                        0, -1, 0.5, 1};
+  ASSERT_EQ(out.size(), expected.size());
+  for (size_t i = 0; i < out.size(); ++i) EXPECT_NEAR(out[i], expected[i], 1e-6) << i;
+
+  ObservationFrame turned = f;
+  turned.state.phi = turned.state.psi = -1.1;
+  std::vector<float> again(c.frame_dim());
+  EncodeFrame(turned, c, again);
+  for (size_t i = 0; i < out.size(); ++i)
+    if (i < 2 || i > 5) EXPECT_EQ(again[i], out[i]) << i;
+}
+
+TEST(ObservationEncoderTest, ActionsRotateIntoTheGoalFrameAndBack) {
+  ObservationEncoderConfig c;
+  c.frame = PolicyFrame::kGoal;
+  AgentState now;
+  now.position = Vec2(5, 5);
+  now.psi = 0.7;  // the heading plays no part
+  const Vec2 goal(5, 9);  // straight up: x of the frame is the world's +y
+  std::vector<float> a = {0, 2, 0.1f, -3, 0, -0.2f};  // towards the goal 2; 3 to its left
+  const std::vector<float> world = a;
+  ActionsToPolicyFrame(c, now, goal, a);
+  const std::vector<float> expected = {2, 0, 0.1f, 0, 3, -0.2f};
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], expected[i], 1e-6) << i;
+  ActionsToWorld(c, now, goal, a);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], world[i], 1e-6) << i;
 }
 
 TEST(ObservationEncoderTest, FrameNamesRoundTrip) {
-  for (PolicyFrame f : {PolicyFrame::kWorld, PolicyFrame::kAgent}) {
+  for (PolicyFrame f : {PolicyFrame::kWorld, PolicyFrame::kAgent, PolicyFrame::kGoal}) {
     PolicyFrame parsed = f == PolicyFrame::kWorld ? PolicyFrame::kAgent : PolicyFrame::kWorld;
     ASSERT_TRUE(ParsePolicyFrame(PolicyFrameName(f), &parsed));
     EXPECT_EQ(parsed, f);
