@@ -62,14 +62,14 @@ void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
     throw std::invalid_argument("EncodeFrame: output has " + std::to_string(out.size()) +
                                 " floats; frame_dim is " + std::to_string(config.frame_dim()));
   // World: the identity frame; agent and goal: a frame at `now`'s position.
-  const bool agent = config.frame != PolicyFrame::kWorld;
+  const bool local = config.frame != PolicyFrame::kWorld;
   const double turn = FrameTurn(config.frame, now, frame.goal);
-  const LocalFrame view = agent ? LocalFrame(now.position, turn) : LocalFrame(Vec2::Zero(), 0.0);
+  const LocalFrame view = local ? LocalFrame(now.position, turn) : LocalFrame(Vec2::Zero(), 0.0);
   const Vec2 p = frame.state.position;
   const Vec2 at = view(p) / config.position_scale;
   // Offsets are from the frame's own position in the world frame, from the decision's
   // position in the agent frame (where the agent is now is what it acts from).
-  const Vec2 from = agent ? now.position : p;
+  const Vec2 from = local ? now.position : p;
   const Vec2 g = view.Rotate(frame.goal - from) / config.position_scale;
   const float head[8] = {
       static_cast<float>(at.x()),

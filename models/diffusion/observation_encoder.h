@@ -22,9 +22,10 @@
 // PolicyFrame::kGoal is the same with x along the direction from the current position
 // to the goal instead of psi (angles, goal and obstacle offsets and actions all turned
 // by it; at the goal itself the world's x). Invariant in the same way, it does not
-// tie obstacle offsets to the sensor's heading: an obstacle in a wider cone than the
-// training one lies at offsets the network has seen at other headings, where in the
-// agent frame it lies outside every offset it has seen.
+// tie obstacle offsets to the sensor's heading, so an obstacle in a wider cone than
+// the training one can lie at offsets seen at other headings, where in the agent frame
+// it lies outside every offset seen. Measured with the best recipe it did not roll out
+// better than the agent frame (benchmarks/results/diffusion_policy.md).
 #pragma once
 
 #include <span>

@@ -131,16 +131,17 @@ TEST(ObservationEncoderTest, ActionsRotateIntoTheAgentFrameAndBack) {
   now.psi = kPi / 2;
   std::vector<float> a = {0, 2, 0.1f, -3, 0, -0.2f};  // forward 2; then 3 to the left
   const std::vector<float> world = a;
-  ActionsToPolicyFrame(c, now, Vec2(5, 9), a);
+  const Vec2 goal(50, 5);  // off the heading: the agent frame must not turn to it
+  ActionsToPolicyFrame(c, now, goal, a);
   const std::vector<float> expected = {2, 0, 0.1f, 0, 3, -0.2f};
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], expected[i], 1e-6) << i;
-  ActionsToWorld(c, now, Vec2(5, 9), a);
+  ActionsToWorld(c, now, goal, a);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], world[i], 1e-6) << i;
   c.frame = PolicyFrame::kWorld;
-  ActionsToPolicyFrame(c, now, Vec2(5, 9), a);
+  ActionsToPolicyFrame(c, now, goal, a);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], world[i], 1e-6) << i;
   std::vector<float> not_triples(4);
-  EXPECT_THROW(ActionsToWorld(c, now, Vec2(5, 9), not_triples), std::invalid_argument);
+  EXPECT_THROW(ActionsToWorld(c, now, goal, not_triples), std::invalid_argument);
 }
 
 // The goal frame by hand: the agent at (100, 100) heading 0.3, the goal straight above
