@@ -68,7 +68,7 @@ void EncodeFrame(const ObservationFrame& frame, const AgentState& now,
   const Vec2 p = frame.state.position;
   const Vec2 at = view(p) / config.position_scale;
   // Offsets are from the frame's own position in the world frame, from the decision's
-  // position in the agent frame (where the agent is now is what it acts from).
+  // position in the agent and goal frames (where the agent is now is what it acts from).
   const Vec2 from = local ? now.position : p;
   const Vec2 g = view.Rotate(frame.goal - from) / config.position_scale;
   const float head[8] = {
