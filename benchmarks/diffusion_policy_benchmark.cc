@@ -6,10 +6,12 @@
 //   BM_Decision/ddpm100  the same with 100 DDPM steps
 //   BM_Decision/hybrid_cross_attention  hybrid with the cross-attention conditioning
 //                        (4 heads, one 64-wide token a frame and one for the step)
+//   BM_Decision/*_half   the same with the convolution weights in half precision
+//                        (rollout --weights half: half the bytes a pass reads)
 //   BM_DecisionBatch/B   hybrid decisions of B roll-outs planned as one batch, as
 //                        rollout --batch B runs them (decisions_per_second)
 //   BM_Rollouts/B/T      8 roll-outs in batches of B on T threads (decisions_per_second)
-//   BM_ForwardPass       one Eigen forward pass (and /cross_attention)
+//   BM_ForwardPass       one Eigen forward pass (and /cross_attention, /film_half)
 //   BM_SetCondition      the once-a-decision observation terms (and /cross_attention)
 //   BM_TorchForwardPass  one LibTorch forward pass, batch 1, for comparison
 //   BM_TrainingStep      one AdamW step of LibTorch at batch 256, /threads/heap/blas:
@@ -81,9 +83,11 @@ std::vector<float> Normals(const DiffusionPolicy& policy, size_t decisions) {
 }
 
 void BM_Decision(benchmark::State& state, const std::string& sampler,
-                 const DiffusionModel& (*model)()) {
+                 const DiffusionModel& (*model)(),
+                 WeightPrecision precision = WeightPrecision::kFloat) {
   torch::set_num_threads(1);
-  DiffusionPolicy policy(model(), sampler);
+  DiffusionPolicy policy(model(), sampler, 0, 1.0, 1, DiffusionPolicy::Consensus::kMedoid,
+                         precision);
   const std::vector<ObservationFrame> history = History();
   const std::vector<float> normals = Normals(policy, 1);
   std::vector<float> actions(policy.ActionsSize());
@@ -101,6 +105,15 @@ BENCHMARK_CAPTURE(BM_Decision, ddpm100, std::string("ddpm"), &Model)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Decision, hybrid_cross_attention, std::string("hybrid"),
                   &CrossAttentionModel)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, hybrid_half, std::string("hybrid"), &Model,
+                  WeightPrecision::kHalf)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, ddim10_half, std::string("ddim-10"), &Model,
+                  WeightPrecision::kHalf)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Decision, ddpm100_half, std::string("ddpm"), &Model,
+                  WeightPrecision::kHalf)
     ->Unit(benchmark::kMillisecond);
 
 // Decisions of state.range(0) roll-outs planned as one batch (PlanBatch, as rollout
@@ -153,8 +166,9 @@ BENCHMARK(BM_Rollouts)
     ->UseRealTime()
     ->Iterations(1);
 
-void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)()) {
-  UnetForward net(model().unet, model().weights);
+void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)(),
+                    WeightPrecision precision = WeightPrecision::kFloat) {
+  UnetForward net(model().unet, model().weights, precision);
   std::vector<float> cond(model().unet.cond_dim, 0.1f), x(48, 0.2f), eps(48);
   net.SetCondition(cond);
   for (auto _ : state) {
@@ -164,6 +178,8 @@ void BM_ForwardPass(benchmark::State& state, const DiffusionModel& (*model)()) {
 }
 BENCHMARK_CAPTURE(BM_ForwardPass, film, &Model)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ForwardPass, cross_attention, &CrossAttentionModel)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ForwardPass, film_half, &Model, WeightPrecision::kHalf)
     ->Unit(benchmark::kMicrosecond);
 
 void BM_SetCondition(benchmark::State& state, const DiffusionModel& (*model)()) {

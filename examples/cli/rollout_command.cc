@@ -15,6 +15,7 @@ namespace glimpse::cli {
 void AddRolloutCommand(CLI::App& app) {
   struct Args {
     std::string model, scenario = "paper-policy", sampler, out, consensus = "medoid";
+    std::string weights = "float";
     int trajectories = 100, threads = 0, executed = 0, batch = 8, samples = 1;
     double temperature = 1.0;
     double r_obs = 0, theta_obs = 0, p_obs = 0, agent_radius = 0;
@@ -43,6 +44,9 @@ void AddRolloutCommand(CLI::App& app) {
                   "(default 1)");
   cmd->add_option("--consensus", args->consensus,
                   "medoid (the drawn plan nearest the others) or mean (default medoid)");
+  cmd->add_option("--weights", args->weights,
+                  "float (as trained) or half: the network's convolution weights rounded to "
+                  "half precision, half the memory a forward pass reads (default float)");
   cmd->add_option("--executed-actions", args->executed,
                   "actions executed per decision (default: the model's)");
   cmd->add_option("--agent-radius", args->agent_radius, "agent radius for collisions (default 0)");
@@ -79,8 +83,9 @@ void AddRolloutCommand(CLI::App& app) {
       throw std::invalid_argument("--samples = " + std::to_string(args->samples) +
                                   "; must be >= 1");
     const DiffusionPolicy::Consensus consensus = ConsensusFromName(args->consensus);
+    const WeightPrecision precision = WeightPrecisionFromName(args->weights);
     const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
-                                 args->temperature, args->samples, consensus);
+                                 args->temperature, args->samples, consensus, precision);
     RolloutOptions options;
     options.seed = args->seed;
     options.trajectories = args->trajectories;
@@ -156,6 +161,7 @@ void AddRolloutCommand(CLI::App& app) {
       j["temperature"] = args->temperature;
       j["samples"] = args->samples;
       if (args->samples > 1) j["consensus"] = ConsensusName(consensus);
+      j["weights"] = WeightPrecisionName(precision);
       j["decisions_per_second"] = c.decisions_per_second;
       j["batch"] = args->batch;  // speed only: no result depends on it
       j["seed"] = args->seed;

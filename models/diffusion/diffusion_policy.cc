@@ -25,7 +25,7 @@ DiffusionModel Validated(DiffusionModel model, int executed_actions) {
 
 DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sampler,
                                  int executed_actions, double temperature, int samples,
-                                 Consensus consensus)
+                                 Consensus consensus, WeightPrecision precision)
     : model_(std::make_shared<const DiffusionModel>(
           Validated(std::move(model), executed_actions))),
       schedule_(model_->policy.diffusion_steps),
@@ -33,7 +33,7 @@ DiffusionPolicy::DiffusionPolicy(DiffusionModel model, const std::string& sample
       temperature_(static_cast<float>(temperature)),
       samples_(samples),
       consensus_(consensus),
-      net_(model_->unet, model_->weights),
+      net_(model_->unet, model_->weights, precision),
       cond_(model_->unet.cond_dim),
       eps_(ActionsSize()),
       scaled_(ActionsSize()) {

@@ -51,15 +51,20 @@ class DiffusionPolicy {
   // nothing). Must be finite and >= 0.
   //
   // `samples` plans a decision (>= 1), combined by `consensus`; 1 is plain sampling.
+  //
+  // `precision`: the forward pass's convolution weights as trained, or rounded to half
+  // precision for half the memory traffic a pass (unet_forward.h).
   explicit DiffusionPolicy(DiffusionModel model, const std::string& sampler = "",
                            int executed_actions = 0, double temperature = 1.0,
-                           int samples = 1, Consensus consensus = Consensus::kMedoid);
+                           int samples = 1, Consensus consensus = Consensus::kMedoid,
+                           WeightPrecision precision = WeightPrecision::kFloat);
 
   const DiffusionModel& model() const { return *model_; }
   const std::vector<SamplerStep>& plan() const { return plan_; }
   double temperature() const { return temperature_; }
   int samples() const { return samples_; }
   Consensus consensus() const { return consensus_; }
+  WeightPrecision precision() const { return net_.precision(); }
   // Sample s of a decision uses draws [s * NormalsPerSample(), (s + 1) * NormalsPerSample()).
   int NormalsPerSample() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
   int NormalsPerDecision() const { return samples_ * NormalsPerSample(); }

@@ -1,90 +1,18 @@
 #include "models/diffusion/packed_gemm.h"
 
+#include "models/diffusion/packed_gemm_kernel.h"
+
 #include <algorithm>
+#include <bit>
 #include <climits>
+#include <cmath>
 #include <cstddef>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace glimpse::internal {
 namespace {
-
-// Where one call's rows read: output row l, tap j is x + (stride l - pad + j) channels,
-// valid when that input row is in [0, length). A plain GEMM is one tap of depth floats.
-// A batch stacks `samples` such problems of `rows` output rows each, sample b reading
-// x + b x_sample and writing y + b y_sample; tiles run over all samples' rows, so a
-// panel of weights is read from memory once for the whole batch.
-struct Geometry {
-  const float* x;
-  int ldx, channels, taps, stride, pad, length;
-  int rows;  // output rows per sample
-  std::ptrdiff_t x_sample, y_sample;
-};
-
-// Rows [g0, g0 + count), count <= R, of the batch against one panel of 16 outputs, of
-// which `width` are real, in R x 16 / kLanes accumulators: 8 or 12 for AVX2 (kLanes 8,
-// R 4 or 6), 8 for SSE (4, 2), 4 for AVX-512 (16, 4).
-// Each tap is one straight-line loop over its channels, instantiated for the set of
-// rows (a bit mask) that read real input there: the accumulators stay in registers.
-template <int kLanes, int R>
-[[gnu::always_inline]] inline void Tile(const float* w, const float* bias,
-                                        const Geometry& g, int g0, int count, float* y,
-                                        int ldy, int width, bool accumulate) {
-  // Declared here, not passed as a template argument, which would drop the alignment
-  // (aligned(4): loads and stores need no alignment; GCC's vector types alias floats).
-  typedef float V __attribute__((vector_size(4 * kLanes), aligned(4)));
-  constexpr int kVectors = 16 / kLanes;
-  const float* xr[R];
-  float* yr[R];
-  int local[R];  // each row's index within its sample
-  V acc[R][kVectors];
-  for (int r = 0; r < R; ++r) {
-    // Rows past `count` repeat the last one, so no pointer leaves the caller's buffer.
-    const int row = g0 + std::min(r, count - 1), sample = row / g.rows;
-    local[r] = row - sample * g.rows;
-    // The window start, dereferenced only at taps valid for row r.
-    const std::ptrdiff_t start = sample * g.x_sample + std::ptrdiff_t(local[r]) * g.ldx -
-                                 std::ptrdiff_t(g.pad) * g.channels;
-    xr[r] = g.x + start;
-    yr[r] = y + sample * g.y_sample + std::ptrdiff_t(local[r]) * ldy;
-    for (int v = 0; v < kVectors; ++v)
-      acc[r][v] = *reinterpret_cast<const V*>(bias + v * kLanes);
-  }
-  auto segment = [&]<unsigned kMask>(int begin, int end) __attribute__((always_inline)) {
-    for (int kk = begin; kk < end; ++kk) {
-      const V* wk = reinterpret_cast<const V*>(w + kk * 16);
-      for (int r = 0; r < R; ++r)
-        if (kMask >> r & 1u)
-          for (int v = 0; v < kVectors; ++v) acc[r][v] += xr[r][kk] * wk[v];
-    }
-  };
-  for (int j = 0; j < g.taps; ++j) {
-    unsigned mask = 0;
-    for (int r = 0; r < count; ++r) {
-      const int row = local[r] * g.stride - g.pad + j;
-      if (row >= 0 && row < g.length) mask |= 1u << r;
-    }
-    const int begin = j * g.channels, end = begin + g.channels;
-    [&]<unsigned... kMasks>(std::integer_sequence<unsigned, kMasks...>) {
-      ((mask == kMasks ? segment.template operator()<kMasks>(begin, end) : void()), ...);
-    }(std::make_integer_sequence<unsigned, (1u << R)>{});
-  }
-  for (int r = 0; r < count; ++r) {
-    float out[16], *row = yr[r];
-    for (int v = 0; v < kVectors; ++v)
-      *reinterpret_cast<V*>(out + v * kLanes) = acc[r][v];
-    for (int o = 0; o < width; ++o) row[o] = (accumulate ? row[o] : 0.0f) + out[o];
-  }
-}
-
-template <int kLanes, int R>
-[[gnu::always_inline]] inline void Gemm(const PackedGemm& p, const Geometry& g,
-                                        int total, float* y, int ldy, bool accumulate) {
-  for (int panel = 0; panel * 16 < p.out; ++panel)
-    for (int row = 0; row < total; row += R)
-      Tile<kLanes, R>(p.panels.data() + size_t(panel) * p.depth * 16,
-                      p.bias.data() + panel * 16, g, row, std::min(R, total - row),
-                      y + panel * 16, ldy, std::min(16, p.out - panel * 16), accumulate);
-}
 
 #if defined(__x86_64__)
 // One 16-float vector a row: the same multiply-adds in the same order as AVX2 (the same
@@ -93,15 +21,16 @@ __attribute__((target("avx512f,fma"))) void GemmAvx512(const PackedGemm& p,
                                                        const Geometry& g, int rows,
                                                        float* y, int ldy,
                                                        bool accumulate) {
-  Gemm<16, 4>(p, g, rows, y, ldy, accumulate);
+  Gemm<16, 4>(p.out, p.depth, p.panels.data(), p.bias.data(), g, rows, y, ldy, accumulate);
 }
 // Tiles of 6 rows where there are enough of them (a batch): 12 accumulators keep both
 // FMA pipes busy through their latency, where 4 rows' 8 cannot. The same bits.
 __attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& p, const Geometry& g,
                                                   int rows, float* y, int ldy,
                                                   bool accumulate) {
-  if (rows >= 24) return Gemm<8, 6>(p, g, rows, y, ldy, accumulate);
-  Gemm<8, 4>(p, g, rows, y, ldy, accumulate);
+  const float* w = p.panels.data();
+  if (rows >= 24) return Gemm<8, 6>(p.out, p.depth, w, p.bias.data(), g, rows, y, ldy, accumulate);
+  Gemm<8, 4>(p.out, p.depth, w, p.bias.data(), g, rows, y, ldy, accumulate);
 }
 #endif
 
@@ -112,10 +41,13 @@ void Run(const PackedGemm& p, const Geometry& g, int samples, float* y, int ldy,
 #if defined(__x86_64__)
   static const bool avx512 =
       (__builtin_cpu_init(), __builtin_cpu_supports("avx512f")) && CpuHasAvx2Fma();
+  if (!p.half_panels.empty())  // only where CpuHasHalfKernel(): RoundToHalf
+    return GemmHalfAvx2(p.out, p.depth, p.half_panels.data(), p.bias.data(), g, rows, y,
+                        ldy, accumulate);
   if (avx512) return GemmAvx512(p, g, rows, y, ldy, accumulate);
   if (CpuHasAvx2Fma()) return GemmAvx2(p, g, rows, y, ldy, accumulate);
 #endif
-  Gemm<4, 2>(p, g, rows, y, ldy, accumulate);
+  Gemm<4, 2>(p.out, p.depth, p.panels.data(), p.bias.data(), g, rows, y, ldy, accumulate);
 }
 
 // W[o, kk] = weight(o, kk), packed.
@@ -123,7 +55,7 @@ template <typename F>
 PackedGemm Pack(int out, int depth, std::span<const float> b, F weight) {
   const size_t panels = (out + 15) / 16;
   PackedGemm g{out, depth, std::vector<float>(panels * depth * 16),
-               std::vector<float>(panels * 16)};
+               std::vector<float>(panels * 16), {}};
   std::copy(b.begin(), b.end(), g.bias.begin());
   for (int o = 0; o < out; ++o)
     for (int kk = 0; kk < depth; ++kk)
@@ -141,6 +73,33 @@ bool CpuHasAvx2Fma() {
 #else
   return false;
 #endif
+}
+
+bool CpuHasHalfKernel() {
+#if defined(__x86_64__)
+  static const bool has = CpuHasAvx2Fma() && __builtin_cpu_supports("f16c");
+  return has;
+#else
+  return false;
+#endif
+}
+
+void PackedGemm::RoundToHalf() {
+  if (panels.empty()) return;  // already halves (or no weights)
+  constexpr float kHalfMax = 65504.0f;
+  for (const float w : panels)
+    if (std::isfinite(w) && std::fabs(w) > kHalfMax)
+      throw std::invalid_argument("half-precision weights: a weight of " + std::to_string(w) +
+                                  " is beyond half precision's largest value, 65504; use "
+                                  "float weights");
+  if (CpuHasHalfKernel()) {
+    half_panels.resize(panels.size());
+    for (size_t i = 0; i < panels.size(); ++i)
+      half_panels[i] = std::bit_cast<std::uint16_t>(static_cast<_Float16>(panels[i]));
+    panels = {};
+  } else {
+    for (float& w : panels) w = static_cast<float>(static_cast<_Float16>(w));
+  }
 }
 
 void PackedGemm::Apply(const float* x, int ldx, int rows, float* y, int ldy,

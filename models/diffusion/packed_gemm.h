@@ -3,6 +3,12 @@
 // rows x 16 outputs held in registers: AVX-512 or AVX2/FMA where the CPU has them (the
 // same bits either way), SSE otherwise.
 //
+// RoundToHalf rounds the weights (not the bias) to IEEE half precision and, where the
+// CPU has F16C, keeps them as 16-bit values, widened to float as the kernel loads them:
+// the same multiply-adds on the rounded weights, at half the memory traffic. At batch 1
+// the U-Net's pass streams 15 MB of weights, more than a shared L3 keeps, and there the
+// traffic, not the arithmetic, sets the time (benchmarks/results/diffusion_policy.md).
+//
 // A convolution over a signal x [length, channels] (row-major) is the same GEMM: with W
 // reshaped to [out, taps x channels] (tap-major, PackConv1d), output row l is the dot
 // product of W with the window of input rows s l - pad .. s l - pad + taps - 1, which is
@@ -17,6 +23,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -37,9 +44,18 @@ struct PackedGemm {
   int depth = 0;
   std::vector<float> panels;  // [panel][kk][16]: W[16 panel + o, kk], zero past out
   std::vector<float> bias;    // [16 panels], zero past out
+  // The panels' IEEE half-precision bits after RoundToHalf on a CPU with F16C; panels
+  // is then empty.
+  std::vector<std::uint16_t> half_panels;
 
-  // W[o, kk] in the panels, for a weight that changes after packing (the cross-
-  // attention's memory terms: unet_forward.cc).
+  // Rounds every weight to the nearest IEEE half (ties to even), stored as halves where
+  // CpuHasHalfKernel() and as the same values in float elsewhere: either way the outputs
+  // are those of the rounded weights, with the same bits on one CPU. Throws
+  // std::invalid_argument on a finite weight beyond half's range (65504).
+  void RoundToHalf();
+
+  // W[o, kk] in the float panels, for a weight that changes after packing (the cross-
+  // attention's memory terms: unet_forward.cc); not after RoundToHalf.
   float& at(int o, int kk) {
     return panels[(size_t(o / kPanel) * depth + kk) * kPanel + o % kPanel];
   }
@@ -79,5 +95,7 @@ PackedGemm PackUpsample(std::span<const float> w, std::span<const float> b, int 
 
 // Whether this CPU runs the AVX2/FMA kernels (decided once per process).
 bool CpuHasAvx2Fma();
+// Whether it also has F16C, which the half-precision weights' kernel needs.
+bool CpuHasHalfKernel();
 
 }  // namespace glimpse::internal

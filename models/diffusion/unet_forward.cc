@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include "models/diffusion/unet_layers.h"
@@ -53,6 +54,7 @@ struct Network {
   std::vector<PackedGemm> downsample, upsample;  // upsample: phases 0 and 1 a level
   PackedGemm final_conv, final_out;
   Norm final_norm;
+  WeightPrecision precision = WeightPrecision::kFloat;
 };
 
 template <typename... T>
@@ -331,7 +333,19 @@ struct UnetForward::Impl {
   }
 };
 
-UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
+WeightPrecision WeightPrecisionFromName(std::string_view name) {
+  if (name == "float") return WeightPrecision::kFloat;
+  if (name == "half") return WeightPrecision::kHalf;
+  throw std::invalid_argument("unknown weight precision '" + std::string(name) +
+                              "'; expected float or half");
+}
+
+const char* WeightPrecisionName(WeightPrecision precision) {
+  return precision == WeightPrecision::kHalf ? "half" : "float";
+}
+
+UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights,
+                         WeightPrecision precision) {
   std::string why;
   if (config.groups < 1)  // checked first: IsValid divides by groups
     throw internal::Error("UnetForward: invalid config: groups = ", config.groups,
@@ -394,6 +408,15 @@ UnetForward::UnetForward(const UnetConfig& config, const TensorMap& weights) {
       internal::GetConv(weights, "final.conv0", d[0], d[0], config.kernel_size);
   net->final_norm = internal::GetNorm(weights, "final.norm0", d[0]);
   net->final_out = internal::GetConv(weights, "final.out", d[0], config.action_dim, 1);
+  net->precision = precision;
+  if (precision == WeightPrecision::kHalf) {
+    for (internal::Block& b : net->blocks)
+      for (internal::PackedGemm* conv : {&b.conv0, &b.conv1, &b.residual}) conv->RoundToHalf();
+    for (auto* convs : {&net->downsample, &net->upsample})
+      for (internal::PackedGemm& conv : *convs) conv.RoundToHalf();
+    net->final_conv.RoundToHalf();
+    net->final_out.RoundToHalf();
+  }
 
   impl_ = std::make_unique<Impl>();
   Impl& m = *impl_;
@@ -432,6 +455,7 @@ UnetForward& UnetForward::operator=(UnetForward&&) noexcept = default;
 UnetForward::~UnetForward() = default;
 
 const UnetConfig& UnetForward::config() const { return impl_->net->config; }
+WeightPrecision UnetForward::precision() const { return impl_->net->precision; }
 
 void UnetForward::SetCondition(std::span<const float> observation) {
   const int cond_dim = impl_->net->config.cond_dim;

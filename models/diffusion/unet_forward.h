@@ -33,12 +33,20 @@
 // stream them from memory once a sample (15 MB of convolution weights a pass at the
 // default size, about an L3 cache). Every sample gets the same bits as alone.
 //
+// With WeightPrecision::kHalf the convolution weights (every Conv1d and ConvTranspose1d,
+// 15 of the default network's 17.5 MB) are rounded to IEEE half precision and, where the
+// CPU has F16C, stored as such (packed_gemm.h): the pass reads half the bytes, which
+// matters where the weights do not stay in cache between passes, and computes exactly
+// what float arithmetic on the rounded weights gives (the tests hold it to LibTorch on
+// those weights). Norms, FiLM, attention and biases stay float.
+//
 // An instance holds scratch buffers, so one thread uses it at a time. Copies share the
 // immutable weights and tables and are cheap: make one per thread.
 #pragma once
 
 #include <memory>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "models/diffusion/float_tensor.h"
@@ -46,6 +54,14 @@
 #include "models/diffusion/unet_config.h"
 
 namespace glimpse {
+
+// How the forward pass stores the convolution weights: as trained (float), or rounded
+// to half precision for half the memory traffic.
+enum class WeightPrecision { kFloat, kHalf };
+
+// "float" or "half"; throws std::invalid_argument naming the accepted values.
+WeightPrecision WeightPrecisionFromName(std::string_view name);
+const char* WeightPrecisionName(WeightPrecision precision);
 
 class UnetForward {
  public:
@@ -55,7 +71,8 @@ class UnetForward {
   // Validates the config and that every parameter named in unet_config.h exists with
   // its shape; throws std::invalid_argument naming the parameter, the expected and the
   // found shape. Parameters not named there are ignored.
-  UnetForward(const UnetConfig& config, const TensorMap& weights);
+  UnetForward(const UnetConfig& config, const TensorMap& weights,
+              WeightPrecision precision = WeightPrecision::kFloat);
   UnetForward(const UnetForward& other);
   UnetForward& operator=(const UnetForward& other);
   UnetForward(UnetForward&&) noexcept;
@@ -80,6 +97,7 @@ class UnetForward {
   void PredictNoise(int t, std::span<const float> x, std::span<float> eps);
 
   const UnetConfig& config() const;
+  WeightPrecision precision() const;
 
  private:
   struct Impl;

@@ -298,6 +298,13 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   EXPECT_EQ(m["samples"], 3);
   EXPECT_EQ(m["consensus"], "medoid");
   EXPECT_NE(p["frechet_normalized"]["per_trajectory"], m["frechet_normalized"]["per_trajectory"]);
+  // Half-precision weights: recorded, and refused by a wrong name.
+  EXPECT_EQ(p["weights"], "float");
+  const CommandResult half = Glimpse(one_layout + " --weights half");
+  ASSERT_EQ(half.status, 0) << half.err;
+  EXPECT_EQ(nlohmann::json::parse(half.out)["weights"], "half");
+  ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --weights double"),
+                     "weight precision 'double'");
 }
 
 TEST_F(CliTest, TrainPolicyRefusesMissingAndEmptyDatasets) {

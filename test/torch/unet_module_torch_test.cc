@@ -38,13 +38,19 @@ UnetConfig DefaultCrossAttention() {
 // Max |torch - eigen| over a few steps and inputs; expects it below kAgreement x
 // max(1, max |torch|). On RandomUnetWeights, or with module_weights on the module's
 // own initialisation.
-double ExpectAgreement(const UnetConfig& config, uint32_t seed, bool module_weights = false) {
+// With WeightPrecision::kHalf the Eigen pass gets the weights as they are and LibTorch
+// the same weights with the convolutions' rounded to half: the Eigen pass must round
+// them itself, and compute in float from there.
+double ExpectAgreement(const UnetConfig& config, uint32_t seed, bool module_weights = false,
+                       WeightPrecision precision = WeightPrecision::kFloat) {
   torch::manual_seed(seed);
   UnetModule net(config);
   const TensorMap weights =
       module_weights ? ExportWeights(*net) : RandomUnetWeights(config, seed, 1.0f);
-  ImportWeights(weights, *net);
-  UnetForward eigen(config, weights);
+  ImportWeights(precision == WeightPrecision::kHalf ? RoundConvolutionWeightsToHalf(weights)
+                                                    : weights,
+                *net);
+  UnetForward eigen(config, weights, precision);
   torch::manual_seed(seed);
   const int n = config.horizon * config.action_dim;
   double max_difference = 0.0;
@@ -83,6 +89,10 @@ TEST(UnetModuleTest, ParameterNamesAreTheModelFilesContract) {
 
 TEST(UnetModuleTest, EigenForwardMatchesLibTorchSmall) { ExpectAgreement(SmallUnetConfig(), 3); }
 TEST(UnetModuleTest, EigenForwardMatchesLibTorchDefault) { ExpectAgreement(Default(), 4); }
+TEST(UnetModuleTest, HalfWeightsMatchLibTorchOnTheRoundedWeights) {
+  ExpectAgreement(Default(), 7, false, WeightPrecision::kHalf);
+  ExpectAgreement(DefaultCrossAttention(), 8, false, WeightPrecision::kHalf);
+}
 
 // On the module's own initial weights (what training starts from) and on random ones
 // with non-zero biases everywhere; the measured difference is recorded in the XML.

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "test/models/diffusion/small_diffusion_model.h"
+#include "test/models/diffusion/unet_test_weights.h"
 
 namespace glimpse {
 namespace {
@@ -162,6 +163,21 @@ size_t Medoid(const SamplePlans& plans) {
     if (total < best_total) best_total = total, best = s;
   }
   return best;
+}
+
+TEST(DiffusionPolicyTest, HalfWeightsPlanAsTheModelWithRoundedWeights) {
+  // The policy's precision reaches its network: a decision with half weights is, to
+  // the bit, the float decision of the model whose convolution weights were rounded.
+  DiffusionModel rounded = SmallDiffusionModel();
+  rounded.weights = RoundConvolutionWeightsToHalf(rounded.weights);
+  DiffusionPolicy half(SmallDiffusionModel(), "hybrid", 0, 1.0, 1,
+                       DiffusionPolicy::Consensus::kMedoid, WeightPrecision::kHalf),
+      as_float(rounded, "hybrid"), exact(SmallDiffusionModel(), "hybrid");
+  EXPECT_EQ(half.precision(), WeightPrecision::kHalf);
+  EXPECT_EQ(exact.precision(), WeightPrecision::kFloat);
+  const std::vector<float> normals = Normals(half, 5);
+  EXPECT_EQ(Decide(half, normals), Decide(as_float, normals));
+  EXPECT_NE(Decide(half, normals), Decide(exact, normals));
 }
 
 TEST(DiffusionPolicyTest, MedoidIsTheDrawnPlanNearestTheOthers) {

@@ -161,5 +161,76 @@ TEST(PackedGemmTest, BatchGivesEverySampleItsOwnBits) {
         }
 }
 
+TEST(PackedGemmTest, HalfWeightsRoundToNearestEven) {
+  // One input of 1, so each output is its weight (bias 0). Half has 10 fraction bits:
+  // near 1 its spacing is 2^-10, near 0.1 it is 2^-14.
+  //   1 + 2^-12      -> 1            (below half a spacing)
+  //   1 + 2^-11      -> 1            (a tie: to the even neighbour, 1)
+  //   1 + 3 2^-11    -> 1 + 2^-9     (a tie between 1 + 2^-10, odd, and 1 + 2^-9, even)
+  //   1 + 3 2^-12    -> 1 + 2^-10    (above half a spacing)
+  //   0.1            -> 0.0999755859375 (binary16 0x2E66 = 1638 / 2^14)
+  //   -65504         -> -65504       (the largest half, exact)
+  //   1e-7           -> 2^-23 = 1.1920928955078125e-07 (a subnormal half: 2 x 2^-24)
+  const std::vector<float> w = {1 + 0x1p-12f, 1 + 0x1p-11f, 1 + 3 * 0x1p-11f,
+                                1 + 3 * 0x1p-12f, 0.1f, -65504.0f, 1e-7f};
+  const std::vector<float> want = {1.0f, 1.0f, 1 + 0x1p-9f, 1 + 0x1p-10f,
+                                   0.0999755859375f, -65504.0f, 0x1p-23f};
+  const int out = static_cast<int>(w.size());
+  PackedGemm gemm = PackConv1d(w, std::vector<float>(out, 0.0f), 1, 1);
+  gemm.RoundToHalf();
+  EXPECT_EQ(gemm.half_panels.empty(), !CpuHasHalfKernel());
+  EXPECT_EQ(gemm.panels.empty(), CpuHasHalfKernel());  // half the bytes, where it can
+  const float one = 1.0f;
+  std::vector<float> y(out);
+  gemm.Apply(&one, 1, 1, y.data(), out);
+  EXPECT_EQ(y, want);
+  gemm.RoundToHalf();  // a second rounding changes nothing
+  gemm.Apply(&one, 1, 1, y.data(), out);
+  EXPECT_EQ(y, want);
+
+  PackedGemm too_large = PackConv1d({{65520.0f}}, {{0.0f}}, 1, 1);
+  EXPECT_THROW(too_large.RoundToHalf(), std::invalid_argument);
+}
+
+TEST(PackedGemmTest, HalfWeightsGiveTheBitsOfTheRoundedWeightsInFloat) {
+  // Rounding after packing and computing on halves gives, to the bit, what packing
+  // the rounded weights as floats gives (the same kernel order on either storage),
+  // for windows, strides, partial tiles, batches that reach 6-row tiles and
+  // accumulation; and it is not what the unrounded weights give.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const int in = 5, out = 21;
+  bool differs_from_float = false;
+  for (int length : {1, 4, 7})
+    for (int k : {1, 5})
+      for (int stride : {1, 2})
+        for (int samples : {1, 5}) {
+          const int pad = k / 2, rows = (length + stride - 1) / stride;
+          std::vector<float> w(size_t(out) * in * k), b(out), x(size_t(samples) * length * in);
+          for (std::vector<float>* v : {&w, &b, &x})
+            for (float& e : *v) e = u(rng);
+          std::vector<float> rounded = w;
+          for (float& e : rounded) e = static_cast<float>(static_cast<_Float16>(e));
+          PackedGemm half = PackConv1d(w, b, in, k);
+          half.RoundToHalf();
+          const PackedGemm as_float = PackConv1d(rounded, b, in, k), exact = PackConv1d(w, b, in, k);
+          const PackedGemm::Window window{in, stride, pad, length};
+          const PackedGemm::Batch batch{samples, std::ptrdiff_t(length) * in,
+                                        std::ptrdiff_t(rows) * out};
+          for (bool accumulate : {false, true}) {
+            std::vector<float> y_half(size_t(samples) * rows * out, 0.5f), y_float(y_half),
+                y_exact(y_half);
+            half.ApplyWindow(x.data(), window, rows, y_half.data(), out, accumulate, batch);
+            as_float.ApplyWindow(x.data(), window, rows, y_float.data(), out, accumulate,
+                                 batch);
+            exact.ApplyWindow(x.data(), window, rows, y_exact.data(), out, accumulate, batch);
+            EXPECT_EQ(y_half, y_float) << "length " << length << " k " << k << " stride "
+                                       << stride << " samples " << samples;
+            differs_from_float |= y_half != y_exact;
+          }
+        }
+  EXPECT_TRUE(differs_from_float);
+}
+
 }  // namespace
 }  // namespace glimpse::internal

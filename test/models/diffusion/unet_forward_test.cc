@@ -387,8 +387,10 @@ void ExpectDeterministicAcrossConditionsAndCopies(const UnetConfig& config,
 // A batch of samples with their own conditions gives each sample the bits it gets
 // alone, at every step, also after a larger batch grew the buffers and a smaller one
 // follows.
-void ExpectBatchMatchesSamplesAlone(const UnetConfig& config, uint32_t seed) {
-  UnetForward batched(config, RandomUnetWeights(config, seed, 1.0f)), alone = batched;
+void ExpectBatchMatchesSamplesAlone(const UnetConfig& config, uint32_t seed,
+                                    WeightPrecision precision = WeightPrecision::kFloat) {
+  UnetForward batched(config, RandomUnetWeights(config, seed, 1.0f), precision),
+      alone = batched;
   std::mt19937 rng(seed + 2);
   const size_t n = size_t(config.horizon) * config.action_dim, dim = config.cond_dim;
   for (int samples : {3, 5, 2}) {
@@ -415,6 +417,60 @@ TEST(UnetForwardTest, BatchMatchesSamplesAlone) {
 
 TEST(UnetForwardTest, CrossAttentionBatchMatchesSamplesAlone) {
   ExpectBatchMatchesSamplesAlone(SmallCrossAttentionConfig(), 12);
+}
+
+TEST(UnetForwardTest, HalfWeightsBatchMatchesSamplesAlone) {
+  ExpectBatchMatchesSamplesAlone(SmallUnetConfig(), 13, WeightPrecision::kHalf);
+  ExpectBatchMatchesSamplesAlone(SmallCrossAttentionConfig(), 14, WeightPrecision::kHalf);
+}
+
+// Half-precision weights compute exactly what float weights rounded to half compute
+// (every convolution's weights, nothing else: a norm or FiLM weight rounded too, or a
+// convolution left out, would change bits), and differ from the unrounded network by
+// rounding-sized amounts only.
+TEST(UnetForwardTest, HalfWeightsAreTheConvolutionWeightsRounded) {
+  UnetConfig default_film;
+  default_film.cond_dim = 48;
+  for (const UnetConfig& config : {SmallUnetConfig(), SmallCrossAttentionConfig(), default_film}) {
+    const TensorMap weights = RandomUnetWeights(config, 21, 1.0f);
+    UnetForward half(config, weights, WeightPrecision::kHalf),
+        rounded(config, RoundConvolutionWeightsToHalf(weights)), exact(config, weights);
+    EXPECT_EQ(half.precision(), WeightPrecision::kHalf);
+    EXPECT_EQ(exact.precision(), WeightPrecision::kFloat);
+    std::mt19937 rng(22);
+    const std::vector<float> obs = RandomVector(config.cond_dim, rng, 1.0f);
+    const size_t n = size_t(config.horizon) * config.action_dim;
+    for (UnetForward* net : {&half, &rounded, &exact}) net->SetCondition(obs);
+    for (int t : {0, 50, 99}) {
+      const std::vector<float> x = RandomVector(static_cast<int>(n), rng, 1.0f);
+      std::vector<float> eps_half(n), eps_rounded(n), eps_exact(n);
+      half.PredictNoise(t, x, eps_half);
+      rounded.PredictNoise(t, x, eps_rounded);
+      exact.PredictNoise(t, x, eps_exact);
+      EXPECT_EQ(eps_half, eps_rounded) << "t " << t;
+      EXPECT_NE(eps_half, eps_exact) << "t " << t;
+      double scale = 1, error = 0;
+      for (size_t i = 0; i < n; ++i) {
+        scale = std::max(scale, double(std::abs(eps_exact[i])));
+        error = std::max(error, double(std::abs(eps_half[i] - eps_exact[i])));
+      }
+      // Weights off by at most 2^-11 relative: the outputs by about that, not more.
+      EXPECT_LT(error / scale, 1e-2) << "t " << t;
+    }
+  }
+}
+
+TEST(UnetForwardTest, WeightPrecisionNames) {
+  EXPECT_EQ(WeightPrecisionFromName("float"), WeightPrecision::kFloat);
+  EXPECT_EQ(WeightPrecisionFromName("half"), WeightPrecision::kHalf);
+  EXPECT_STREQ(WeightPrecisionName(WeightPrecision::kHalf), "half");
+  EXPECT_STREQ(WeightPrecisionName(WeightPrecision::kFloat), "float");
+  try {
+    WeightPrecisionFromName("double");
+    FAIL() << "expected a throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("'double'; expected float or half"));
+  }
 }
 
 TEST(UnetForwardTest, CrossAttentionDeterministicAcrossConditionsAndCopies) {

@@ -136,4 +136,14 @@ inline TensorMap RandomUnetWeights(const UnetConfig& config, uint32_t seed, floa
   return weights;
 }
 
+// The weights with every convolution weight (the 3-dimensional parameters: Conv1d
+// [out, in, k], ConvTranspose1d [in, out, 4]) rounded to the nearest IEEE half, as
+// WeightPrecision::kHalf uses them; biases and every other parameter as they are.
+inline TensorMap RoundConvolutionWeightsToHalf(TensorMap weights) {
+  for (auto& [name, tensor] : weights)
+    if (tensor.shape.size() == 3)
+      for (float& w : tensor.values) w = static_cast<float>(static_cast<_Float16>(w));
+  return weights;
+}
+
 }  // namespace glimpse
