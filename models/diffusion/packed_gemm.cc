@@ -23,14 +23,10 @@ __attribute__((target("avx512f,fma"))) void GemmAvx512(const PackedGemm& p,
                                                        bool accumulate) {
   Gemm<16, 4>(p.out, p.depth, p.panels.data(), p.bias.data(), g, rows, y, ldy, accumulate);
 }
-// Tiles of 6 rows where there are enough of them (a batch): 12 accumulators keep both
-// FMA pipes busy through their latency, where 4 rows' 8 cannot. The same bits.
 __attribute__((target("avx2,fma"))) void GemmAvx2(const PackedGemm& p, const Geometry& g,
                                                   int rows, float* y, int ldy,
                                                   bool accumulate) {
-  const float* w = p.panels.data();
-  if (rows >= 24) return Gemm<8, 6>(p.out, p.depth, w, p.bias.data(), g, rows, y, ldy, accumulate);
-  Gemm<8, 4>(p.out, p.depth, w, p.bias.data(), g, rows, y, ldy, accumulate);
+  GemmAvx2Tiles(p.out, p.depth, p.panels.data(), p.bias.data(), g, rows, y, ldy, accumulate);
 }
 #endif
 

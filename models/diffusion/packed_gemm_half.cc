@@ -16,11 +16,9 @@ template <>
   _mm256_storeu_ps(out, _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(h))));
 }
 
-// As GemmAvx2 over float panels (packed_gemm.cc): tiles of 6 rows for a batch, else 4.
 void GemmHalfAvx2(int out, int depth, const std::uint16_t* panels, const float* bias,
                   const Geometry& g, int total, float* y, int ldy, bool accumulate) {
-  if (total >= 24) return Gemm<8, 6>(out, depth, panels, bias, g, total, y, ldy, accumulate);
-  Gemm<8, 4>(out, depth, panels, bias, g, total, y, ldy, accumulate);
+  GemmAvx2Tiles(out, depth, panels, bias, g, total, y, ldy, accumulate);
 }
 
 }  // namespace glimpse::internal

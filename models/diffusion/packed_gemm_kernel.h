@@ -118,6 +118,18 @@ template <int kLanes, int R, typename Weight>
   }
 }
 
+// The AVX2 tiling of either storage: tiles of 6 rows where there are enough of them (a
+// batch), whose 12 accumulators keep both FMA pipes busy through their latency where 4
+// rows' 8 cannot; 4 rows otherwise. The same bits either way.
+template <typename Weight>
+[[gnu::always_inline]] inline void GemmAvx2Tiles(int out, int depth, const Weight* panels,
+                                                 const float* bias, const Geometry& g,
+                                                 int total, float* y, int ldy,
+                                                 bool accumulate) {
+  if (total >= 24) return Gemm<8, 6>(out, depth, panels, bias, g, total, y, ldy, accumulate);
+  Gemm<8, 4>(out, depth, panels, bias, g, total, y, ldy, accumulate);
+}
+
 // The same for half-precision panels on AVX2/FMA/F16C (packed_gemm_half.cc); the
 // caller checks that the CPU has them.
 void GemmHalfAvx2(int out, int depth, const std::uint16_t* panels, const float* bias,
