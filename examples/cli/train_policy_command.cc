@@ -10,13 +10,14 @@
 #include "examples/cli/cli_common.h"
 #include "models/atomic_output.h"
 #include "models/dataset_io.h"
+#include "models/diffusion/torch/training_kernels.h"
 
 namespace glimpse::cli {
 
 void AddTrainPolicyCommand(CLI::App& app) {
   struct Args {
     std::string data, out, checkpoint, down_dims = "64,128,256", conditioning = "film";
-    std::string frame = "world";
+    std::string frame = "world", kernels = "avx2";
     int steps = 4000, batch_size = 256, threads = 0, stride = 4, horizon = 16, kernel = 5;
     int attention_heads = UnetConfig{}.attention_heads, token_dim = UnetConfig{}.token_dim;
     int max_obstacles = 5, executed = 8, frame_step = 1, validation_every = 250;
@@ -39,6 +40,9 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--blas-threads", args->blas_threads,
                   "OpenBLAS threads for LibTorch's matrix products (default 1; 0 leaves "
                   "OpenBLAS's own pool, a thread a core, which competes with LibTorch's)");
+  cmd->add_option("--kernels", args->kernels,
+                  "avx2 (default) or native: avx2 caps LibTorch's kernels at AVX2, so an "
+                  "AVX-512 machine trains the same model as an AVX2 one; native is faster there");
   cmd->add_option("--validation-fraction", args->validation_fraction,
                   "trajectories held out for validation (default 0.05)");
   cmd->add_option("--validation-every", args->validation_every,
@@ -78,6 +82,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
+    // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
+    UseTrainingKernels(TrainingKernelsFromName(args->kernels, "train-policy: --kernels"));
     DiffusionPolicyTrainer::Options o;
     o.steps = args->steps;
     o.batch_size = args->batch_size;
@@ -126,6 +132,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     for (const Trajectory& tr : data.trajectories)
       for (const AgentState& x : tr.states)
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
+    const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
                                      {"data_seed", data.info.seed},
@@ -135,7 +142,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                      {"learning_rate", o.learning_rate},
                                      {"seed", o.seed},
                                      {"goal_reached_only", args->goal_reached_only},
-                                     {"expert_labels", args->expert_labels}}
+                                     {"expert_labels", args->expert_labels},
+                                     {"kernels", kernels}}
                           .dump();
     auto first_step = std::make_shared<int>(-1);  // a resumed run starts past 0
     o.progress = [first_step](int step, int total, double loss, double val, double elapsed) {
@@ -171,6 +179,13 @@ void AddTrainPolicyCommand(CLI::App& app) {
         val_ids.empty() ? Demonstrations{} : BuildDemonstrations(data, reference, d, val_ids);
     std::fprintf(stderr, "train-policy: %zu training samples from %zu trajectories, %zu validation from %zu\n",
                  training.size(), train_ids.size(), validation.size(), val_ids.size());
+    std::fprintf(stderr, "train-policy: kernels %s\n", kernels.dump().c_str());
+    const std::string blas_core = kernels.at("openblas");
+    if (args->kernels == "avx2" && blas_core != "Haswell" && blas_core != "Zen" && blas_core != "none")
+      std::fprintf(stderr,
+                   "train-policy: OpenBLAS runs its %s kernels here, not the AVX2 machines' "
+                   "Haswell ones: set OPENBLAS_CORETYPE=Haswell for their bits\n",
+                   blas_core.c_str());
     DiffusionPolicyTrainer::Summary summary;
     const DiffusionModel model = DiffusionPolicyTrainer(o).Train(training, validation, &summary);
     WriteDiffusionModel(args->out, model, args->force);
@@ -181,6 +196,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                    {"validation_loss", summary.validation_loss},
                                    {"initial_validation_loss", summary.initial_validation_loss},
                                    {"training_samples", summary.training_samples},
+                                   {"kernels", kernels},
                                    {"wall_seconds", summary.wall_seconds}};
     if (args->json) {
       std::printf("%s\n", report.dump(2).c_str());

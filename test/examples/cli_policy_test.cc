@@ -6,6 +6,7 @@
 #include "inference/frechet_distance.h"
 #include "inference/policy_rollout.h"
 #include "inference/simulator.h"
+#include "models/diffusion/diffusion_model_file.h"
 #include "test/examples/cli_test_fixture.h"
 
 namespace glimpse::cli_test {
@@ -330,6 +331,43 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
                              model.string() + " --steps 0"),
                      "steps = 0; must be >= 1");
   EXPECT_FALSE(fs::exists(model));
+}
+
+// train-policy caps LibTorch's kernels at AVX2 by default, so that AVX-512 machines
+// train the AVX2 machines' model, and says which kernels it ran on, in its summary and
+// in the model file; --kernels native leaves each library its own choice; another name
+// is refused before the data is read.
+TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
+  const fs::path model = dir_ / "kernels.gdp";
+  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+                            " --steps 2 --down-dims 16,32 --frame-step 8 --threads 1 --json --force";
+  const CommandResult capped = Glimpse(train);
+  ASSERT_EQ(capped.status, 0) << capped.err;
+  const nlohmann::json kernels = nlohmann::json::parse(capped.out)["kernels"];
+  EXPECT_THAT(kernels["aten"].get<std::string>(), ::testing::AnyOf("avx2", "default"));
+  EXPECT_THAT(kernels["onednn"].get<std::string>(),
+              ::testing::AnyOf("avx2", "avx", "sse41", "none"));
+  EXPECT_FALSE(kernels["openblas"].get<std::string>().empty());
+  EXPECT_EQ(nlohmann::json::parse(ReadDiffusionModel(model.string()).training_json)["kernels"],
+            kernels);
+  EXPECT_THAT(capped.err, HasSubstr("train-policy: kernels {"));
+
+  const CommandResult native = Glimpse(train + " --kernels native");
+  ASSERT_EQ(native.status, 0) << native.err;
+  const nlohmann::json own = nlohmann::json::parse(native.out)["kernels"];
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
+      own["onednn"] != "none") {
+    // Left to itself, oneDNN takes its AVX-512 kernels on such a CPU: the cap above did work.
+    EXPECT_THAT(own["onednn"].get<std::string>(), HasSubstr("wider than avx2"));
+  }
+
+  const fs::path never = dir_ / "never.gdp";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             never.string() + " --kernels avx512"),
+                     "--kernels is 'avx512'; must be native or avx2");
+  EXPECT_FALSE(fs::exists(never));
 }
 
 }  // namespace
