@@ -83,7 +83,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
     // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
-    UseTrainingKernels(TrainingKernelsFromName(args->kernels, "train-policy: --kernels"));
+    const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
+    UseTrainingKernels(cap);
     DiffusionPolicyTrainer::Options o;
     o.steps = args->steps;
     o.batch_size = args->batch_size;
@@ -181,7 +182,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                  training.size(), train_ids.size(), validation.size(), val_ids.size());
     std::fprintf(stderr, "train-policy: kernels %s\n", kernels.dump().c_str());
     const std::string blas_core = kernels.at("openblas");
-    if (args->kernels == "avx2" && blas_core != "Haswell" && blas_core != "Zen" && blas_core != "none")
+    const bool avx2_blas = blas_core == "Haswell" || blas_core == "Zen" || blas_core == "none";
+    if (cap == TrainingKernels::kAvx2 && !avx2_blas)
       std::fprintf(stderr,
                    "train-policy: OpenBLAS runs its %s kernels here, not the AVX2 machines' "
                    "Haswell ones: set OPENBLAS_CORETYPE=Haswell for their bits\n",

@@ -339,7 +339,8 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
 // is refused before the data is read.
 TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
   const fs::path model = dir_ / "kernels.gdp";
-  const std::string train = "train-policy --data " + Data().string() + " --out " + model.string() +
+  const std::string train = "train-policy --data " + Data().string() + " --out " +
+                            model.string() +
                             " --steps 2 --down-dims 16,32 --frame-step 8 --threads 1 --json --force";
   const CommandResult capped = Glimpse(train);
   ASSERT_EQ(capped.status, 0) << capped.err;

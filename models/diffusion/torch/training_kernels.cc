@@ -25,7 +25,8 @@ struct OneDnn {
 const OneDnn& FindOneDnn() {
   static const OneDnn found = [] {
     OneDnn d;
-    d.set_max_isa = reinterpret_cast<int (*)(unsigned)>(dlsym(RTLD_DEFAULT, "dnnl_set_max_cpu_isa"));
+    d.set_max_isa =
+        reinterpret_cast<int (*)(unsigned)>(dlsym(RTLD_DEFAULT, "dnnl_set_max_cpu_isa"));
     d.effective_isa =
         reinterpret_cast<unsigned (*)()>(dlsym(RTLD_DEFAULT, "dnnl_get_effective_cpu_isa"));
     if (!d.set_max_isa || !d.effective_isa) d = {};
@@ -76,10 +77,6 @@ TrainingKernels TrainingKernelsFromName(const std::string& name, const std::stri
   if (name == "native") return TrainingKernels::kNative;
   if (name == "avx2") return TrainingKernels::kAvx2;
   throw std::invalid_argument(what + " is '" + name + "'; must be native or avx2");
-}
-
-const char* TrainingKernelsName(TrainingKernels kernels) {
-  return kernels == TrainingKernels::kAvx2 ? "avx2" : "native";
 }
 
 void UseTrainingKernels(TrainingKernels kernels) {

@@ -15,7 +15,7 @@
 //
 // kAvx2 caps ATen and oneDNN at AVX2 before their first use. OpenBLAS cannot be told
 // after it has loaded: the environment variable OPENBLAS_CORETYPE=Haswell chooses its
-// core at start-up, and Describe() reports the one it has.
+// core at start-up, and DescribeTrainingKernels() reports the one it has.
 #pragma once
 
 #include <string>
@@ -29,7 +29,6 @@ enum class TrainingKernels {
 
 // "native" or "avx2"; throws std::invalid_argument naming `what` for anything else.
 TrainingKernels TrainingKernelsFromName(const std::string& name, const std::string& what);
-const char* TrainingKernelsName(TrainingKernels kernels);
 
 // Applies the cap to this process. Must run before its first LibTorch operator: once
 // ATen or oneDNN has chosen wider kernels, throws std::logic_error. kNative changes
@@ -39,8 +38,9 @@ void UseTrainingKernels(TrainingKernels kernels);
 // The kernels this process runs on, as one JSON object:
 // {"aten": "avx2", "onednn": "avx2", "openblas": "Haswell"}. ATen's is
 // "default", "avx2" or "avx512"; oneDNN's the widest instruction set it may use
-// ("sse41", "avx", "avx2", "avx2_vnni", "avx512", or "none" when it is not loaded);
-// OpenBLAS's its core name ("none" without OpenBLAS). Asking fixes ATen's choice.
+// ("sse41", "avx", "avx2", "wider than avx2 (0x..)" with oneDNN's dnnl_cpu_isa_t
+// value, or "none" when it is not loaded); OpenBLAS's its core name ("none" without
+// OpenBLAS). Asking fixes ATen's and oneDNN's choices.
 std::string DescribeTrainingKernels();
 
 }  // namespace glimpse
