@@ -364,6 +364,20 @@ TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
     EXPECT_THAT(own["onednn"].get<std::string>(), HasSubstr("wider than avx2"));
   }
 
+  // OpenBLAS chooses its core when it loads, so the cap cannot; train-policy says so
+  // when the core is not one that gives the AVX2 machines' bits (Nehalem runs anywhere).
+  setenv("OPENBLAS_CORETYPE", "Nehalem", 1);
+  const CommandResult old_core = Glimpse(train);
+  unsetenv("OPENBLAS_CORETYPE");
+  ASSERT_EQ(old_core.status, 0) << old_core.err;
+  if (nlohmann::json::parse(old_core.out)["kernels"]["openblas"] != "none") {
+    EXPECT_EQ(nlohmann::json::parse(old_core.out)["kernels"]["openblas"], "Nehalem");
+    EXPECT_THAT(old_core.err, HasSubstr("OpenBLAS runs its Nehalem kernels here"));
+    if (kernels["openblas"] == "Haswell" || kernels["openblas"] == "Zen") {
+      EXPECT_THAT(capped.err, ::testing::Not(HasSubstr("OpenBLAS runs its")));
+    }
+  }
+
   const fs::path never = dir_ / "never.gdp";
   ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
                              never.string() + " --kernels avx512"),
