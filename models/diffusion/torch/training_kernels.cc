@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "models/diffusion/packed_gemm.h"  // CpuHasAvx2Fma
+
 namespace glimpse {
 namespace {
 
@@ -66,11 +68,6 @@ std::string OpenBlasCore() {
   return corename ? corename() : "none";
 }
 
-bool CpuHasAvx2Fma() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-}
-
 }  // namespace
 
 TrainingKernels TrainingKernelsFromName(const std::string& name, const std::string& what) {
@@ -88,7 +85,7 @@ void UseTrainingKernels(TrainingKernels kernels) {
         "training kernels: oneDNN already chose kernels wider than AVX2 in this process; the "
         "AVX2 cap must come before the first LibTorch operator");
   // ATen trusts this variable without asking the CPU: never name AVX2 to one without it.
-  if (CpuHasAvx2Fma()) setenv("ATEN_CPU_CAPABILITY", "avx2", /*overwrite=*/1);
+  if (internal::CpuHasAvx2Fma()) setenv("ATEN_CPU_CAPABILITY", "avx2", /*overwrite=*/1);
   if (AtenCapability() == "avx512")
     throw std::logic_error(
         "training kernels: ATen already runs AVX-512 kernels in this process; the AVX2 cap "
