@@ -2,6 +2,8 @@
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "examples/cli/cli_common.h"
@@ -14,7 +16,8 @@ namespace glimpse::cli {
 
 void AddRolloutCommand(CLI::App& app) {
   struct Args {
-    std::string model, scenario = "paper-policy", sampler, out, consensus = "medoid";
+    std::vector<std::string> models;
+    std::string scenario = "paper-policy", sampler, out, consensus = "medoid";
     std::string weights = "float";
     int trajectories = 100, threads = 0, executed = 0, batch = 8, samples = 1;
     double temperature = 1.0;
@@ -25,7 +28,10 @@ void AddRolloutCommand(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
       "rollout", "Roll out a trained diffusion policy beside the reference policy");
-  cmd->add_option("--model", args->model, "model file (glimpse train-policy)")->required();
+  cmd->add_option("--model", args->models,
+                  "model file (glimpse train-policy); repeated, an ensemble: sample s of a "
+                  "decision is drawn by model s % models (needs --samples >= models)")
+      ->required();
   cmd->add_option("--scenario", args->scenario, "scenario of the layouts (default paper-policy)");
   cmd->add_option("--trajectories", args->trajectories, "roll-outs (default 100)");
   auto* r = cmd->add_option("--r-obs", args->r_obs, "observation range (default: the scenario's)");
@@ -84,7 +90,9 @@ void AddRolloutCommand(CLI::App& app) {
                                   "; must be >= 1");
     const DiffusionPolicy::Consensus consensus = ConsensusFromName(args->consensus);
     const WeightPrecision precision = WeightPrecisionFromName(args->weights);
-    const DiffusionPolicy policy(ReadDiffusionModel(args->model), args->sampler, args->executed,
+    std::vector<DiffusionModel> models;
+    for (const std::string& path : args->models) models.push_back(ReadDiffusionModel(path));
+    const DiffusionPolicy policy(std::move(models), args->sampler, args->executed,
                                  args->temperature, args->samples, consensus, precision);
     RolloutOptions options;
     options.seed = args->seed;
@@ -160,6 +168,7 @@ void AddRolloutCommand(CLI::App& app) {
       j["executed_actions"] = policy.model().policy.executed_actions;
       j["temperature"] = args->temperature;
       j["samples"] = args->samples;
+      j["models"] = args->models;
       if (args->samples > 1) j["consensus"] = ConsensusName(consensus);
       j["weights"] = WeightPrecisionName(precision);
       j["decisions_per_second"] = c.decisions_per_second;

@@ -59,16 +59,28 @@ class DiffusionPolicy {
                            int samples = 1, Consensus consensus = Consensus::kMedoid,
                            WeightPrecision precision = WeightPrecision::kFloat);
 
-  const DiffusionModel& model() const { return *model_; }
+  // An ensemble of models.size() >= 1 models (above), which must agree on the
+  // observation encoding, the policy settings, the horizon and the action dimension
+  // (their normalisers may differ); samples >= models.size(), so each model draws at
+  // least one plan a decision. One model is the constructor above, to the bit. The
+  // sampler's default is the first model's. Throws std::invalid_argument naming the
+  // model (by index) and the field that differs.
+  DiffusionPolicy(std::vector<DiffusionModel> models, const std::string& sampler,
+                  int executed_actions, double temperature, int samples, Consensus consensus,
+                  WeightPrecision precision);
+
+  // The first model of an ensemble.
+  const DiffusionModel& model() const { return *members_.front().model; }
+  int models() const { return static_cast<int>(members_.size()); }
   const std::vector<SamplerStep>& plan() const { return plan_; }
   double temperature() const { return temperature_; }
   int samples() const { return samples_; }
   Consensus consensus() const { return consensus_; }
-  WeightPrecision precision() const { return net_.precision(); }
+  WeightPrecision precision() const { return members_.front().net.precision(); }
   // Sample s of a decision uses draws [s * NormalsPerSample(), (s + 1) * NormalsPerSample()).
   int NormalsPerSample() const { return (static_cast<int>(plan_.size()) + 1) * ActionsSize(); }
   int NormalsPerDecision() const { return samples_ * NormalsPerSample(); }
-  int ActionsSize() const { return model_->unet.horizon * model_->unet.action_dim; }
+  int ActionsSize() const { return model().unet.horizon * model().unet.action_dim; }
 
   // Writes ActionsSize() floats: the planned displacements, raw units, in the world
   // frame whatever frame the model works in. Not thread-safe
@@ -85,18 +97,23 @@ class DiffusionPolicy {
                  std::span<const float> normals, std::span<float> actions);
 
  private:
+  struct Member {
+    std::shared_ptr<const DiffusionModel> model;
+    UnetForward net;
+  };
+
   // The consensus of one decision's samples (samples_ plans, one after another) in
   // normalised units.
   void Combine(std::span<const float> plans, std::span<float> out) const;
 
-  std::shared_ptr<const DiffusionModel> model_;
+  std::vector<Member> members_;
   NoiseSchedule schedule_;
   std::vector<SamplerStep> plan_;
   float temperature_;
   int samples_;
   Consensus consensus_;
-  UnetForward net_;
-  std::vector<float> cond_, eps_, scaled_, drawn_;
+  std::vector<float> encoded_, cond_, eps_, scaled_, drawn_, member_x_;
+  std::vector<size_t> rows_;
 };
 
 // "medoid" or "mean"; throws std::invalid_argument naming the accepted values.

@@ -299,6 +299,19 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   EXPECT_EQ(m["samples"], 3);
   EXPECT_EQ(m["consensus"], "medoid");
   EXPECT_NE(p["frechet_normalized"]["per_trajectory"], m["frechet_normalized"]["per_trajectory"]);
+  // An ensemble: the model twice is the model alone with as many samples; each file is
+  // named in the JSON, and a decision needs a sample per model.
+  const CommandResult twice = Glimpse(one_layout + " --samples 3 --model " + model.string());
+  ASSERT_EQ(twice.status, 0) << twice.err;
+  const auto t = nlohmann::json::parse(twice.out);
+  EXPECT_EQ(t["models"], nlohmann::json({model.string(), model.string()}));
+  EXPECT_EQ(m["models"], nlohmann::json({model.string()}));
+  EXPECT_EQ(t["frechet_normalized"]["per_trajectory"], m["frechet_normalized"]["per_trajectory"]);
+  ExpectOneLineError(Glimpse(one_layout + " --model " + model.string()),
+                     "samples = 1 for an ensemble of 2 models");
+  ExpectOneLineError(
+      Glimpse(one_layout + " --samples 2 --model " + (dir_ / "missing.gdp").string()),
+      "missing.gdp");
   // Half-precision weights: recorded, and refused by a wrong name.
   EXPECT_EQ(p["weights"], "float");
   const CommandResult half = Glimpse(one_layout + " --weights half");

@@ -1,7 +1,8 @@
 // Tests for models/diffusion/diffusion_policy.h on a small random network: the
 // sampling temperature scales the draws exactly, 0 makes a decision independent of
 // them, several samples a decision combine into their medoid or mean (against the
-// samples planned one by one), and a bad temperature or sample count is refused.
+// samples planned one by one), an ensemble's models share a decision's samples, and a
+// bad temperature, sample count or ensemble is refused.
 #include "models/diffusion/diffusion_policy.h"
 
 #include <gmock/gmock.h>
@@ -9,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <set>
@@ -216,6 +218,111 @@ TEST(DiffusionPolicyTest, MeanAveragesTheDrawnPlans) {
   }
   for (const std::vector<float>& p : plans.raw) differs_from_every_sample &= p != mean;
   EXPECT_TRUE(differs_from_every_sample);
+}
+
+// A second small model for ensembles: other weights, a normaliser of other ranges.
+DiffusionModel OtherSmallDiffusionModel() {
+  DiffusionModel m = SmallDiffusionModel();
+  m.weights = RandomUnetWeights(m.unet, 19, 0.3f);
+  m.normalizer = ActionNormalizer({-1.5, -1, -0.2}, {0.5, 3, 0.05});
+  return m;
+}
+
+std::vector<DiffusionModel> Models(std::initializer_list<DiffusionModel> models) {
+  return std::vector<DiffusionModel>(models);
+}
+
+TEST(DiffusionPolicyTest, AnEnsembleOfOneModelTwiceIsThatModel) {
+  // Samples 0, 2 from the first copy and 1, 3 from the second are the four samples of
+  // the model alone, to the bit, so the consensus is too: the rows reach their draws
+  // and their places.
+  for (auto consensus : {DiffusionPolicy::Consensus::kMedoid, DiffusionPolicy::Consensus::kMean}) {
+    DiffusionPolicy alone(SmallDiffusionModel(), "hybrid", 0, 1.0, 4, consensus),
+        twice(Models({SmallDiffusionModel(), SmallDiffusionModel()}), "hybrid", 0, 1.0, 4,
+              consensus, WeightPrecision::kFloat);
+    EXPECT_EQ(twice.models(), 2);
+    EXPECT_EQ(twice.NormalsPerDecision(), alone.NormalsPerDecision());
+    for (uint32_t seed : {3u, 4u}) {
+      const std::vector<float> normals = Normals(alone, seed);
+      EXPECT_EQ(Decide(twice, normals), Decide(alone, normals)) << "seed " << seed;
+    }
+  }
+}
+
+TEST(DiffusionPolicyTest, AnEnsembleTakesItsConsensusOverEveryModelsSamples) {
+  // Sample s is model s % 2's plan from the s-th block of draws, planned alone by a
+  // one-model policy; the ensemble's mean and medoid are those plans' (the second
+  // model's normaliser differs, so its plans pass through the first's units: float
+  // rounding only).
+  const DiffusionModel a = SmallDiffusionModel(), b = OtherSmallDiffusionModel();
+  DiffusionPolicy only_a(a, "hybrid"), only_b(b, "hybrid");
+  const size_t per = only_a.NormalsPerDecision();
+  for (auto consensus : {DiffusionPolicy::Consensus::kMean, DiffusionPolicy::Consensus::kMedoid}) {
+    constexpr int kSamples = 3;
+    DiffusionPolicy ensemble(Models({a, b}), "hybrid", 0, 1.0, kSamples, consensus,
+                             WeightPrecision::kFloat);
+    for (uint32_t seed : {21u, 22u, 23u}) {
+      const std::vector<float> normals = Normals(ensemble, seed);
+      std::vector<std::vector<float>> raw, normalized;
+      for (int s = 0; s < kSamples; ++s) {
+        const std::vector<float> block(normals.begin() + s * per, normals.begin() + (s + 1) * per);
+        raw.push_back(Decide(s % 2 == 0 ? only_a : only_b, block));
+        normalized.push_back(raw.back());
+        a.normalizer.Normalize(normalized.back());
+      }
+      const std::vector<float> decided = Decide(ensemble, normals);
+      std::vector<float> expected(decided.size());
+      if (consensus == DiffusionPolicy::Consensus::kMean) {
+        for (size_t j = 0; j < expected.size(); ++j)
+          expected[j] = (raw[0][j] + raw[1][j] + raw[2][j]) / 3.0f;
+      } else {
+        size_t best = 0;
+        double best_total = 1e300;
+        for (size_t s = 0; s < normalized.size(); ++s) {
+          double total = 0.0;
+          for (const std::vector<float>& other : normalized) {
+            double d2 = 0.0;
+            for (size_t j = 0; j < other.size(); ++j)
+              d2 += std::pow(double(normalized[s][j]) - other[j], 2);
+            total += std::sqrt(d2);
+          }
+          if (total < best_total) best_total = total, best = s;
+        }
+        expected = raw[best];
+      }
+      for (size_t j = 0; j < expected.size(); ++j)
+        EXPECT_NEAR(decided[j], expected[j], 1e-4 * (1.0 + std::abs(expected[j])))
+            << "seed " << seed << " element " << j;
+      // Not simply the first model's decision.
+      DiffusionPolicy a_alone(a, "hybrid", 0, 1.0, kSamples, consensus);
+      EXPECT_NE(decided, Decide(a_alone, normals)) << "seed " << seed;
+    }
+  }
+}
+
+TEST(DiffusionPolicyTest, RejectsAnEnsembleThatCannotShareADecision) {
+  auto refused = [](std::vector<DiffusionModel> models, int samples, const char* what) {
+    try {
+      DiffusionPolicy(std::move(models), "hybrid", 0, 1.0, samples,
+                      DiffusionPolicy::Consensus::kMedoid, WeightPrecision::kFloat);
+      ADD_FAILURE() << "accepted an ensemble; expected a refusal naming " << what;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr(what));
+    }
+  };
+  refused({}, 1, "no model");
+  refused(Models({SmallDiffusionModel(), OtherSmallDiffusionModel()}), 1,
+          "each model draws at least one plan");
+  DiffusionModel more_obstacles = SmallDiffusionModel();
+  more_obstacles.observation.max_obstacles = 2;
+  more_obstacles.unet.cond_dim = more_obstacles.observation.cond_dim();
+  more_obstacles.weights = RandomUnetWeights(more_obstacles.unet, 7, 0.3f);
+  refused(Models({SmallDiffusionModel(), more_obstacles}), 2, "model 1 of the ensemble differs");
+  refused(Models({SmallDiffusionModel(), more_obstacles}), 2, "observation encoding");
+  DiffusionModel other_stride = SmallDiffusionModel();
+  other_stride.policy.action_stride = 2;
+  refused(Models({SmallDiffusionModel(), SmallDiffusionModel(), other_stride}), 3,
+          "model 2 of the ensemble differs from model 0 in its policy settings");
 }
 
 TEST(DiffusionPolicyTest, RejectsABadSampleCountOrConsensus) {
