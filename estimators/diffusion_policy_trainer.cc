@@ -191,6 +191,12 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
       if (value.toStringRef() != fingerprint)
         throw std::runtime_error("made with other options (" + value.toStringRef() +
                                  "; now " + fingerprint + ")");
+      if (!o.kernels.empty() && archive.try_read("kernels", value) &&
+          value.toStringRef() != o.kernels)
+        throw std::runtime_error("made with the kernels " + value.toStringRef() + ", now " +
+                                 o.kernels +
+                                 ", which would not continue it to the same result: resume "
+                                 "with its --kernels (and OPENBLAS_CORETYPE)");
       torch::serialize::InputArchive model_archive, ema_archive, optimizer_archive;
       archive.read("model", model_archive);
       archive.read("ema", ema_archive);
@@ -218,6 +224,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     ema->save(ema_archive);
     optimizer.save(optimizer_archive);
     archive.write("fingerprint", c10::IValue(fingerprint));
+    if (!o.kernels.empty()) archive.write("kernels", c10::IValue(o.kernels));
     archive.write("step", c10::IValue(static_cast<int64_t>(step)));
     archive.write("initial_validation_loss", c10::IValue(s.initial_validation_loss));
     archive.write("model", model_archive);

@@ -55,6 +55,11 @@ class DiffusionPolicyTrainer {
     int blas_threads = 1;
     std::string checkpoint_path;  // empty: no checkpoints
     bool resume = false;          // continue from checkpoint_path
+    // Which kernels the run's products take (DescribeTrainingKernels(),
+    // models/diffusion/torch/training_kernels.h), kept in the checkpoint: other kernels
+    // give other bits, so a resume under different ones is refused (a checkpoint made
+    // before this was kept resumes under any). Empty: not checked.
+    std::string kernels;
     std::string training_json = "{}";  // recorded in the model
     // Called after every step with (step, steps, training loss, validation loss or
     // NaN, seconds elapsed).

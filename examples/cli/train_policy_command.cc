@@ -134,6 +134,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
       for (const AgentState& x : tr.states)
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
     const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
+    o.kernels = kernels.dump();
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
                                      {"data_seed", data.info.seed},

@@ -348,8 +348,9 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
 
 // train-policy caps LibTorch's kernels at AVX2 by default, so that AVX-512 machines
 // train the AVX2 machines' model, and says which kernels it ran on, in its summary and
-// in the model file; --kernels native leaves each library its own choice; another name
-// is refused before the data is read.
+// in the model file; --kernels native leaves each library its own choice (and its
+// checkpoint does not resume under the cap); the cap never widens a user's
+// ATEN_CPU_CAPABILITY; another name is refused before the data is read.
 TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
   const fs::path model = dir_ / "kernels.gdp";
   const std::string train = "train-policy --data " + Data().string() + " --out " +
@@ -375,7 +376,20 @@ TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
       own["onednn"] != "none") {
     // Left to itself, oneDNN takes its AVX-512 kernels on such a CPU: the cap above did work.
     EXPECT_THAT(own["onednn"].get<std::string>(), HasSubstr("wider than avx2"));
+    // Its checkpoint does not continue under the cap: other kernels, other bits.
+    // (Refused where the checkpoint is opened, after the data's progress lines.)
+    const CommandResult resumed = Glimpse(train + " --resume");
+    EXPECT_NE(resumed.status, 0);
+    EXPECT_TRUE(resumed.out.empty()) << resumed.out;
+    const std::string last = resumed.err.substr(resumed.err.rfind('\n', resumed.err.size() - 2) + 1);
+    EXPECT_THAT(last, HasSubstr("kernels.gdp.ckpt: cannot resume: made with the kernels"));
   }
+  // The cap never widens what the user asked ATen for.
+  setenv("ATEN_CPU_CAPABILITY", "default", 1);
+  const CommandResult narrow = Glimpse(train);
+  unsetenv("ATEN_CPU_CAPABILITY");
+  ASSERT_EQ(narrow.status, 0) << narrow.err;
+  EXPECT_EQ(nlohmann::json::parse(narrow.out)["kernels"]["aten"], "default");
 
   // OpenBLAS chooses its core when it loads, so the cap cannot; train-policy says so
   // when the core is not one that gives the AVX2 machines' bits (Nehalem runs anywhere).

@@ -153,6 +153,7 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   fs::create_directories(dir);
   DiffusionPolicyTrainer::Options o = TinyOptions(60);
   o.validation_every = 20;
+  o.kernels = R"({"aten":"avx2","onednn":"avx2"})";
   const DiffusionModel straight = DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
 
   o.checkpoint_path = (dir / "run.ckpt").string();
@@ -179,6 +180,24 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("run.ckpt"));
   }
+  // So is one made with other kernels (they give other bits), naming both; without
+  // kernels to compare (a checkpoint from before they were kept) it resumes.
+  DiffusionPolicyTrainer::Options wider = o;
+  wider.kernels = R"({"aten":"avx2","onednn":"avx512_core_bf16"})";
+  try {
+    DiffusionPolicyTrainer(wider).Train(p.training, p.validation, nullptr);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("run.ckpt: cannot resume: made with the kernels "
+                                               "{\"aten\":\"avx2\",\"onednn\":\"avx2\"}, now "
+                                               "{\"aten\":\"avx2\",\"onednn\":\"avx512_core_bf16\"}"));
+  }
+  DiffusionPolicyTrainer::Options unrecorded = o;
+  unrecorded.resume = false;
+  unrecorded.kernels.clear();
+  DiffusionPolicyTrainer(unrecorded).Train(p.training, p.validation, nullptr);
+  wider.resume = true;
+  EXPECT_NO_THROW(DiffusionPolicyTrainer(wider).Train(p.training, p.validation, nullptr));
   fs::remove_all(dir);
 }
 

@@ -51,7 +51,8 @@ std::string OneDnnIsa() {
 }
 
 // ATen does not export its capability query; show_config() prints it
-// ("CPU capability usage: AVX2") and fixes it as the first dispatch would.
+// ("CPU capability usage: AVX2", "NO AVX" for DEFAULT) and fixes it as the first
+// dispatch would.
 std::string AtenCapability() {
   const std::string config = at::show_config();
   const std::string key = "CPU capability usage: ";
@@ -60,7 +61,7 @@ std::string AtenCapability() {
   std::string name;
   for (size_t i = at + key.size(); i < config.size() && !std::isspace(config[i]); ++i)
     name += static_cast<char>(std::tolower(static_cast<unsigned char>(config[i])));
-  return name;
+  return name == "no" ? "default" : name;  // DEFAULT prints as "NO AVX"
 }
 
 std::string OpenBlasCore() {
@@ -85,7 +86,11 @@ void UseTrainingKernels(TrainingKernels kernels) {
         "training kernels: oneDNN already chose kernels wider than AVX2 in this process; the "
         "AVX2 cap must come before the first LibTorch operator");
   // ATen trusts this variable without asking the CPU: never name AVX2 to one without it.
-  if (internal::CpuHasAvx2Fma()) setenv("ATEN_CPU_CAPABILITY", "avx2", /*overwrite=*/1);
+  // A cap only narrows: a user's "default" (or "avx2") stays as it is.
+  const char* asked = std::getenv("ATEN_CPU_CAPABILITY");
+  const bool narrower = asked && (std::string(asked) == "default" || std::string(asked) == "avx2");
+  if (internal::CpuHasAvx2Fma() && !narrower)
+    setenv("ATEN_CPU_CAPABILITY", "avx2", /*overwrite=*/1);
   if (AtenCapability() == "avx512")
     throw std::logic_error(
         "training kernels: ATen already runs AVX-512 kernels in this process; the AVX2 cap "

@@ -32,7 +32,8 @@ TrainingKernels TrainingKernelsFromName(const std::string& name, const std::stri
 
 // Applies the cap to this process. Must run before its first LibTorch operator: once
 // ATen or oneDNN has chosen wider kernels, throws std::logic_error. kNative changes
-// nothing. On a CPU without AVX2 and FMA, kAvx2 leaves ATen's DEFAULT kernels.
+// nothing. On a CPU without AVX2 and FMA, kAvx2 leaves ATen's DEFAULT kernels, and
+// ATEN_CPU_CAPABILITY=default set by the user stays (the cap never widens).
 void UseTrainingKernels(TrainingKernels kernels);
 
 // The kernels this process runs on, as one JSON object:
