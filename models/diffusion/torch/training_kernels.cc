@@ -86,10 +86,11 @@ void UseTrainingKernels(TrainingKernels kernels) {
         "training kernels: oneDNN already chose kernels wider than AVX2 in this process; the "
         "AVX2 cap must come before the first LibTorch operator");
   // ATen trusts this variable without asking the CPU: never name AVX2 to one without it.
-  // A cap only narrows: a user's "default" (or "avx2") stays as it is.
+  // A cap never widens: a user's "default" (or "avx2") stays as it is.
   const char* asked = std::getenv("ATEN_CPU_CAPABILITY");
-  const bool narrower = asked && (std::string(asked) == "default" || std::string(asked) == "avx2");
-  if (internal::CpuHasAvx2Fma() && !narrower)
+  const bool within_cap =
+      asked && (std::string(asked) == "default" || std::string(asked) == "avx2");
+  if (internal::CpuHasAvx2Fma() && !within_cap)
     setenv("ATEN_CPU_CAPABILITY", "avx2", /*overwrite=*/1);
   if (AtenCapability() == "avx512")
     throw std::logic_error(
