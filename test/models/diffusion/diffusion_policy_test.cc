@@ -101,9 +101,24 @@ TEST(DiffusionPolicyTest, AgentAndGoalFramePlansTurnWithTheScene) {
 TEST(DiffusionPolicyTest, PlanBatchGivesEachDecisionItsOwnBits) {
   // Three decisions from different histories and draws, planned as one batch, equal
   // the three planned alone; at a temperature below 1 too (the scaled draws).
-  // With 3 samples a decision too: each decision's samples share the batch.
-  for (auto [temperature, samples] : {std::pair{1.0, 1}, {0.5, 1}, {1.0, 3}}) {
-    DiffusionPolicy policy(SmallDiffusionModel(), "hybrid", 0, temperature, samples);
+  // With 3 samples a decision too: each decision's samples share the batch; and for an
+  // ensemble of two models, whose rows are gathered from two batches.
+  struct Case {
+    double temperature;
+    int samples;
+    bool ensemble;
+  };
+  for (const Case c : {Case{1.0, 1, false}, Case{0.5, 1, false}, Case{1.0, 3, false},
+                       Case{1.0, 3, true}}) {
+    const auto [temperature, samples, ensemble] = c;
+    std::vector<DiffusionModel> models = {SmallDiffusionModel()};
+    if (ensemble) {
+      DiffusionModel other = SmallDiffusionModel();
+      other.weights = RandomUnetWeights(other.unet, 19, 0.3f);
+      models.push_back(other);
+    }
+    DiffusionPolicy policy(std::move(models), "hybrid", 0, temperature, samples,
+                           DiffusionPolicy::Consensus::kMedoid, WeightPrecision::kFloat);
     std::vector<std::vector<ObservationFrame>> histories(3, History());
     histories[1][1].state.position = Vec2(300.0, 200.0);
     histories[1][1].detected = {{Vec2(320.0, 210.0), 10.0}};
@@ -122,7 +137,8 @@ TEST(DiffusionPolicyTest, PlanBatchGivesEachDecisionItsOwnBits) {
     for (size_t i = 0; i < 3; ++i) {
       policy.Plan(histories[i], std::span(normals).subspan(i * per, per), alone);
       EXPECT_TRUE(std::equal(alone.begin(), alone.end(), batched.begin() + i * n))
-          << "decision " << i << " temperature " << temperature << " samples " << samples;
+          << "decision " << i << " temperature " << temperature << " samples " << samples
+          << (ensemble ? " (ensemble)" : "");
     }
     EXPECT_FALSE(std::equal(batched.begin(), batched.begin() + n, batched.begin() + n));
     EXPECT_THROW(policy.PlanBatch({}, {}, {}), std::invalid_argument);
@@ -263,33 +279,18 @@ TEST(DiffusionPolicyTest, AnEnsembleTakesItsConsensusOverEveryModelsSamples) {
                              WeightPrecision::kFloat);
     for (uint32_t seed : {21u, 22u, 23u}) {
       const std::vector<float> normals = Normals(ensemble, seed);
-      std::vector<std::vector<float>> raw, normalized;
+      SamplePlans plans;
       for (int s = 0; s < kSamples; ++s) {
         const std::vector<float> block(normals.begin() + s * per, normals.begin() + (s + 1) * per);
-        raw.push_back(Decide(s % 2 == 0 ? only_a : only_b, block));
-        normalized.push_back(raw.back());
-        a.normalizer.Normalize(normalized.back());
+        plans.raw.push_back(Decide(s % 2 == 0 ? only_a : only_b, block));
+        plans.normalized.push_back(plans.raw.back());
+        a.normalizer.Normalize(plans.normalized.back());
       }
       const std::vector<float> decided = Decide(ensemble, normals);
-      std::vector<float> expected(decided.size());
-      if (consensus == DiffusionPolicy::Consensus::kMean) {
+      std::vector<float> expected = plans.raw[Medoid(plans)];
+      if (consensus == DiffusionPolicy::Consensus::kMean)
         for (size_t j = 0; j < expected.size(); ++j)
-          expected[j] = (raw[0][j] + raw[1][j] + raw[2][j]) / 3.0f;
-      } else {
-        size_t best = 0;
-        double best_total = 1e300;
-        for (size_t s = 0; s < normalized.size(); ++s) {
-          double total = 0.0;
-          for (const std::vector<float>& other : normalized) {
-            double d2 = 0.0;
-            for (size_t j = 0; j < other.size(); ++j)
-              d2 += std::pow(double(normalized[s][j]) - other[j], 2);
-            total += std::sqrt(d2);
-          }
-          if (total < best_total) best_total = total, best = s;
-        }
-        expected = raw[best];
-      }
+          expected[j] = (plans.raw[0][j] + plans.raw[1][j] + plans.raw[2][j]) / 3.0f;
       for (size_t j = 0; j < expected.size(); ++j)
         EXPECT_NEAR(decided[j], expected[j], 1e-4 * (1.0 + std::abs(expected[j])))
             << "seed " << seed << " element " << j;
