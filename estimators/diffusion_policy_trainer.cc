@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
@@ -36,6 +37,53 @@ std::string OptionsFingerprint(const DiffusionPolicyTrainer::Options& o, int con
     s += " cross_attention heads=" + std::to_string(o.unet.attention_heads) + " tokens=" +
          std::to_string(o.unet.cond_tokens) + " token_dim=" + std::to_string(o.unet.token_dim);
   return s;
+}
+
+// The fingerprint without the training set's size, the one field that needs the data.
+std::string WithoutSamples(const std::string& fingerprint) {
+  const size_t begin = fingerprint.find(" samples=");
+  if (begin == std::string::npos) return fingerprint;
+  const size_t end = fingerprint.find(' ', begin + 1);
+  return fingerprint.substr(0, begin) + (end == std::string::npos ? "" : fingerprint.substr(end));
+}
+
+// Opens the checkpoint to resume, refusing one made with other options (compared
+// without the training set's size unless `compare_samples`) or other kernels. Every
+// failure, here or in `read` (which reads the rest), names the file.
+void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string& fingerprint,
+                    bool compare_samples,
+                    const std::function<void(torch::serialize::InputArchive&)>& read) {
+  if (!std::filesystem::exists(o.checkpoint_path))
+    throw std::runtime_error(o.checkpoint_path + ": no checkpoint to resume from");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(o.checkpoint_path);
+    c10::IValue value;
+    archive.read("fingerprint", value);
+    const std::string made = compare_samples ? value.toStringRef() : WithoutSamples(value.toStringRef());
+    const std::string now = compare_samples ? fingerprint : WithoutSamples(fingerprint);
+    if (made != now)
+      throw std::runtime_error("made with other options (" + made + "; now " + now + ")");
+    // Compared only where both sides recorded them: checkpoints from before resume.
+    struct Record {
+      const char* key;
+      const std::string& now;
+      const char* advice;
+    };
+    for (const Record& r :
+         {Record{"kernels", o.kernels, "resume with its --kernels (and OPENBLAS_CORETYPE)"},
+          Record{"demonstrations", o.demonstrations, "resume with the flags it was made with"}})
+      if (!r.now.empty() && archive.try_read(r.key, value) && value.toStringRef() != r.now)
+        throw std::runtime_error("made with the " + std::string(r.key) + " " +
+                                 value.toStringRef() + ", now " + r.now +
+                                 ", which would not continue it to the same result: " + r.advice);
+    read(archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(o.checkpoint_path + ": cannot read the checkpoint: " +
+                             e.what_without_backtrace());
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(o.checkpoint_path + ": cannot resume: " + e.what());
+  }
 }
 
 double LearningRate(const DiffusionPolicyTrainer::Options& o, int step) {
@@ -104,6 +152,14 @@ bool DiffusionPolicyTrainer::Options::IsValid(std::string* why) const {
 DiffusionPolicyTrainer::DiffusionPolicyTrainer(Options options) : options_(std::move(options)) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("trainer options: " + why);
+}
+
+void DiffusionPolicyTrainer::CheckResumable(const Options& o) {
+  if (!o.resume) return;
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("trainer options: " + why);
+  ReadCheckpoint(o, OptionsFingerprint(o, o.observation.cond_dim(), 0),
+                 /*compare_samples=*/false, [](torch::serialize::InputArchive&) {});
 }
 
 DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
@@ -181,39 +237,21 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   Summary s;
   if (!o.resume) s.initial_validation_loss = validate();  // a resumed run reads it back
   if (o.resume) {
-    if (!std::filesystem::exists(o.checkpoint_path))
-      throw std::runtime_error(o.checkpoint_path + ": no checkpoint to resume from");
-    try {
-      torch::serialize::InputArchive archive;
-      archive.load_from(o.checkpoint_path);
-      c10::IValue value;
-      archive.read("fingerprint", value);
-      if (value.toStringRef() != fingerprint)
-        throw std::runtime_error("made with other options (" + value.toStringRef() +
-                                 "; now " + fingerprint + ")");
-      if (!o.kernels.empty() && archive.try_read("kernels", value) &&
-          value.toStringRef() != o.kernels)
-        throw std::runtime_error("made with the kernels " + value.toStringRef() + ", now " +
-                                 o.kernels +
-                                 ", which would not continue it to the same result: resume "
-                                 "with its --kernels (and OPENBLAS_CORETYPE)");
-      torch::serialize::InputArchive model_archive, ema_archive, optimizer_archive;
-      archive.read("model", model_archive);
-      archive.read("ema", ema_archive);
-      archive.read("optimizer", optimizer_archive);
-      net->load(model_archive);
-      ema->load(ema_archive);
-      optimizer.load(optimizer_archive);
-      archive.read("step", value);
-      start = static_cast<int>(value.toInt());
-      archive.read("initial_validation_loss", value);
-      s.initial_validation_loss = value.toDouble();
-    } catch (const c10::Error& e) {
-      throw std::runtime_error(o.checkpoint_path + ": cannot read the checkpoint: " +
-                               e.what_without_backtrace());
-    } catch (const std::runtime_error& e) {
-      throw std::runtime_error(o.checkpoint_path + ": cannot resume: " + e.what());
-    }
+    ReadCheckpoint(o, fingerprint, /*compare_samples=*/true,
+                   [&](torch::serialize::InputArchive& archive) {
+                     torch::serialize::InputArchive model_archive, ema_archive, optimizer_archive;
+                     archive.read("model", model_archive);
+                     archive.read("ema", ema_archive);
+                     archive.read("optimizer", optimizer_archive);
+                     net->load(model_archive);
+                     ema->load(ema_archive);
+                     optimizer.load(optimizer_archive);
+                     c10::IValue value;
+                     archive.read("step", value);
+                     start = static_cast<int>(value.toInt());
+                     archive.read("initial_validation_loss", value);
+                     s.initial_validation_loss = value.toDouble();
+                   });
     s.resumed_from = start;
   }
 
@@ -225,6 +263,8 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     optimizer.save(optimizer_archive);
     archive.write("fingerprint", c10::IValue(fingerprint));
     if (!o.kernels.empty()) archive.write("kernels", c10::IValue(o.kernels));
+    if (!o.demonstrations.empty())
+      archive.write("demonstrations", c10::IValue(o.demonstrations));
     archive.write("step", c10::IValue(static_cast<int64_t>(step)));
     archive.write("initial_validation_loss", c10::IValue(s.initial_validation_loss));
     archive.write("model", model_archive);

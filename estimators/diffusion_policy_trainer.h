@@ -60,6 +60,10 @@ class DiffusionPolicyTrainer {
     // give other bits, so a resume under different ones is refused (a checkpoint made
     // before this was kept resumes under any). Empty: not checked.
     std::string kernels;
+    // How the demonstrations were made from the data (the frame, which frames, which
+    // labels: whatever the caller knows that the options above do not say), kept in the
+    // checkpoint and compared on resume like the kernels. Empty: not checked.
+    std::string demonstrations;
     std::string training_json = "{}";  // recorded in the model
     // Called after every step with (step, steps, training loss, validation loss or
     // NaN, seconds elapsed).
@@ -82,9 +86,16 @@ class DiffusionPolicyTrainer {
 
   // Throws std::invalid_argument on empty or mismatched demonstrations, and
   // std::runtime_error naming the checkpoint file if it cannot be read or written or
-  // was made with other options.
+  // was made with other options or kernels.
   DiffusionModel Train(const Demonstrations& training, const Demonstrations& validation,
                        Summary* summary) const;
+
+  // Refuses, as Train() would, a resume from options.checkpoint_path that cannot go on:
+  // no file, an unreadable one, or one made with other options or kernels. Everything
+  // is compared but the training set's size, which needs the demonstrations (Train()
+  // compares that too). For callers that build the demonstrations first, so that a
+  // refusal comes before minutes of loading, not after. Does nothing unless resuming.
+  static void CheckResumable(const Options& options);
 
  private:
   Options options_;

@@ -119,6 +119,17 @@ void AddTrainPolicyCommand(CLI::App& app) {
       throw std::invalid_argument("train-policy: " + why);
     if (args->executed < 1 || args->executed > args->horizon)
       throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
+    const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
+    o.kernels = kernels.dump();
+    o.demonstrations = nlohmann::json{{"frame", args->frame},
+                                      {"frame_step", args->frame_step},
+                                      {"action_stride", args->stride},
+                                      {"validation_fraction", args->validation_fraction},
+                                      {"goal_reached_only", args->goal_reached_only},
+                                      {"expert_labels", args->expert_labels}}
+                           .dump();
+    // A checkpoint that cannot go on is refused now, not after the data load.
+    DiffusionPolicyTrainer::CheckResumable(o);
 
     const Dataset data = ReadDataset(args->data);
     if (data.num_steps() == 0)
@@ -133,8 +144,6 @@ void AddTrainPolicyCommand(CLI::App& app) {
     for (const Trajectory& tr : data.trajectories)
       for (const AgentState& x : tr.states)
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
-    const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
-    o.kernels = kernels.dump();
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
                                      {"data_seed", data.info.seed},

@@ -39,6 +39,19 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const CommandResult resumed = Glimpse(train + " --resume --force");
   ASSERT_EQ(resumed.status, 0) << resumed.err;
   EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);
+  // A checkpoint that cannot go on is refused before the data is read (here there is
+  // none to read), in one line.
+  const std::string no_data = "train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                              model.string() +
+                              " --down-dims 16,32 --frame-step 8 --threads 1 --resume --force";
+  ExpectOneLineError(Glimpse(no_data + " --steps 30"),
+                     "tiny.gdp.ckpt: cannot resume: made with other options");
+  ExpectOneLineError(Glimpse(no_data + " --steps 20 --frame agent"),
+                     "tiny.gdp.ckpt: cannot resume: made with the demonstrations "
+                     "{\"action_stride\":4,\"expert_labels\":false,\"frame\":\"world\"");
+  ExpectOneLineError(Glimpse(train + " --resume --force --checkpoint " +
+                             (dir_ / "none.ckpt").string()),
+                     "none.ckpt: no checkpoint to resume from");
 
   const CommandResult roll = Glimpse("rollout --model " + model.string() +
                                      " --trajectories 2 --threads 1 --seed 1000 --json");
@@ -377,12 +390,9 @@ TEST_F(CliTest, TrainPolicyCapsAndRecordsItsKernels) {
     // Left to itself, oneDNN takes its AVX-512 kernels on such a CPU: the cap above did work.
     EXPECT_THAT(own["onednn"].get<std::string>(), HasSubstr("wider than avx2"));
     // Its checkpoint does not continue under the cap: other kernels, other bits.
-    // (Refused where the checkpoint is opened, after the data's progress lines.)
-    const CommandResult resumed = Glimpse(train + " --resume");
-    EXPECT_NE(resumed.status, 0);
-    EXPECT_TRUE(resumed.out.empty()) << resumed.out;
-    const std::string last = resumed.err.substr(resumed.err.rfind('\n', resumed.err.size() - 2) + 1);
-    EXPECT_THAT(last, HasSubstr("kernels.gdp.ckpt: cannot resume: made with the kernels"));
+    // Refused before the data is read, in one line.
+    ExpectOneLineError(Glimpse(train + " --resume"),
+                       "kernels.gdp.ckpt: cannot resume: made with the kernels");
   }
   // The cap never widens what the user asked ATen for.
   setenv("ATEN_CPU_CAPABILITY", "default", 1);

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/torch/blas_threads.h"
@@ -154,6 +155,7 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   DiffusionPolicyTrainer::Options o = TinyOptions(60);
   o.validation_every = 20;
   o.kernels = R"({"aten":"avx2","onednn":"avx2"})";
+  o.demonstrations = R"({"frame":"world"})";
   const DiffusionModel straight = DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
 
   o.checkpoint_path = (dir / "run.ckpt").string();
@@ -192,12 +194,62 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
                                                "{\"aten\":\"avx2\",\"onednn\":\"avx2\"}, now "
                                                "{\"aten\":\"avx2\",\"onednn\":\"avx512_core_bf16\"}"));
   }
+  // CheckResumable says the same before any demonstrations exist: it passes the
+  // checkpoint these options made (the training set's size is the one thing it cannot
+  // compare) and refuses other options, other kernels and a missing file, naming it.
+  EXPECT_NO_THROW(DiffusionPolicyTrainer::CheckResumable(o));
+  auto refusal = [](const DiffusionPolicyTrainer::Options& options) {
+    try {
+      DiffusionPolicyTrainer::CheckResumable(options);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("not refused");
+  };
+  EXPECT_THAT(refusal(other), ::testing::HasSubstr("run.ckpt: cannot resume: made with other "
+                                                   "options"));
+  DiffusionPolicyTrainer::Options other_cone = o;
+  other_cone.observation.max_obstacles += 1;  // another cond_dim: another network
+  EXPECT_THAT(refusal(other_cone), ::testing::HasSubstr("run.ckpt: cannot resume: made with "
+                                                        "other options"));
+  EXPECT_THAT(refusal(wider), ::testing::HasSubstr("run.ckpt: cannot resume: made with the "
+                                                   "kernels "));
+  DiffusionPolicyTrainer::Options missing = o;
+  missing.checkpoint_path = (dir / "none.ckpt").string();
+  EXPECT_THAT(refusal(missing), ::testing::HasSubstr("none.ckpt: no checkpoint to resume from"));
+  DiffusionPolicyTrainer::Options fresh = o;
+  fresh.resume = false;
+  fresh.checkpoint_path = missing.checkpoint_path;
+  EXPECT_NO_THROW(DiffusionPolicyTrainer::CheckResumable(fresh));  // nothing to resume
+  {
+    std::ofstream(dir / "corrupt.ckpt") << "not an archive";
+    missing.checkpoint_path = (dir / "corrupt.ckpt").string();
+    EXPECT_THAT(refusal(missing), ::testing::HasSubstr("corrupt.ckpt: cannot read the checkpoint"));
+  }
+
+  // Demonstrations made another way are refused like other kernels, naming both.
+  DiffusionPolicyTrainer::Options relabelled = o;
+  relabelled.demonstrations = R"({"frame":"agent"})";
+  const std::string demonstrations_refused =
+      "run.ckpt: cannot resume: made with the demonstrations {\"frame\":\"world\"}, now "
+      "{\"frame\":\"agent\"}";
+  EXPECT_THAT(refusal(relabelled), ::testing::HasSubstr(demonstrations_refused));
+  try {
+    DiffusionPolicyTrainer(relabelled).Train(p.training, p.validation, nullptr);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(demonstrations_refused));
+  }
+
   DiffusionPolicyTrainer::Options unrecorded = o;
   unrecorded.resume = false;
   unrecorded.kernels.clear();
+  unrecorded.demonstrations.clear();
   DiffusionPolicyTrainer(unrecorded).Train(p.training, p.validation, nullptr);
   wider.resume = true;
   EXPECT_NO_THROW(DiffusionPolicyTrainer(wider).Train(p.training, p.validation, nullptr));
+  relabelled.resume = true;
+  EXPECT_NO_THROW(DiffusionPolicyTrainer(relabelled).Train(p.training, p.validation, nullptr));
   fs::remove_all(dir);
 }
 
