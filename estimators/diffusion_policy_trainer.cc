@@ -48,7 +48,8 @@ std::string WithoutSamples(const std::string& fingerprint) {
 }
 
 // Opens the checkpoint to resume, refusing one made with other options (compared
-// without the training set's size unless `compare_samples`) or other kernels. Every
+// without the training set's size unless `compare_samples`), kernels or
+// demonstrations. Every
 // failure, here or in `read` (which reads the rest), names the file.
 void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string& fingerprint,
                     bool compare_samples,
@@ -60,11 +61,13 @@ void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string&
     archive.load_from(o.checkpoint_path);
     c10::IValue value;
     archive.read("fingerprint", value);
-    const std::string made = compare_samples ? value.toStringRef() : WithoutSamples(value.toStringRef());
+    const std::string made =
+        compare_samples ? value.toStringRef() : WithoutSamples(value.toStringRef());
     const std::string now = compare_samples ? fingerprint : WithoutSamples(fingerprint);
     if (made != now)
       throw std::runtime_error("made with other options (" + made + "; now " + now + ")");
-    // Compared only where both sides recorded them: checkpoints from before resume.
+    // Compared only where both sides have them: a checkpoint made before they were
+    // kept resumes under any.
     struct Record {
       const char* key;
       const std::string& now;

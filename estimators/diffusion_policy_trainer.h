@@ -86,12 +86,13 @@ class DiffusionPolicyTrainer {
 
   // Throws std::invalid_argument on empty or mismatched demonstrations, and
   // std::runtime_error naming the checkpoint file if it cannot be read or written or
-  // was made with other options or kernels.
+  // was made with other options, kernels or demonstrations.
   DiffusionModel Train(const Demonstrations& training, const Demonstrations& validation,
                        Summary* summary) const;
 
   // Refuses, as Train() would, a resume from options.checkpoint_path that cannot go on:
-  // no file, an unreadable one, or one made with other options or kernels. Everything
+  // no file, an unreadable one, or one made with other options, kernels or
+  // demonstrations. Everything
   // is compared but the training set's size, which needs the demonstrations (Train()
   // compares that too). For callers that build the demonstrations first, so that a
   // refusal comes before minutes of loading, not after. Does nothing unless resuming.
