@@ -92,10 +92,10 @@ class DiffusionPolicyTrainer {
 
   // Refuses, as Train() would, a resume from options.checkpoint_path that cannot go on:
   // no file, an unreadable one, or one made with other options, kernels or
-  // demonstrations. Everything
-  // is compared but the training set's size, which needs the demonstrations (Train()
-  // compares that too). For callers that build the demonstrations first, so that a
-  // refusal comes before minutes of loading, not after. Does nothing unless resuming.
+  // demonstrations. Everything is compared but the training set's size, which needs
+  // the demonstrations (Train() compares that too). For callers that build the
+  // demonstrations first, so that a refusal comes before minutes of loading, not
+  // after. Does nothing unless resuming.
   static void CheckResumable(const Options& options);
 
  private:
