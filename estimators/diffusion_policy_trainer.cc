@@ -48,9 +48,8 @@ std::string WithoutSamples(const std::string& fingerprint) {
 }
 
 // Opens the checkpoint to resume, refusing one made with other options (compared
-// without the training set's size unless `compare_samples`), kernels or
-// demonstrations. Every
-// failure, here or in `read` (which reads the rest), names the file.
+// without the training set's size unless `compare_samples`), kernels, demonstrations
+// or data. Every failure, here or in `read` (which reads the rest), names the file.
 void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string& fingerprint,
                     bool compare_samples,
                     const std::function<void(torch::serialize::InputArchive&)>& read) {
@@ -75,7 +74,8 @@ void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string&
     };
     for (const Record& r :
          {Record{"kernels", o.kernels, "resume with its --kernels (and OPENBLAS_CORETYPE)"},
-          Record{"demonstrations", o.demonstrations, "resume with the flags it was made with"}})
+          Record{"demonstrations", o.demonstrations, "resume with the flags it was made with"},
+          Record{"data", o.data, "resume with the data it was made from"}})
       if (!r.now.empty() && archive.try_read(r.key, value) && value.toStringRef() != r.now)
         throw std::runtime_error("made with the " + std::string(r.key) + " " +
                                  value.toStringRef() + ", now " + r.now +
@@ -268,6 +268,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     if (!o.kernels.empty()) archive.write("kernels", c10::IValue(o.kernels));
     if (!o.demonstrations.empty())
       archive.write("demonstrations", c10::IValue(o.demonstrations));
+    if (!o.data.empty()) archive.write("data", c10::IValue(o.data));
     archive.write("step", c10::IValue(static_cast<int64_t>(step)));
     archive.write("initial_validation_loss", c10::IValue(s.initial_validation_loss));
     archive.write("model", model_archive);

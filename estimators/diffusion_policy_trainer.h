@@ -64,6 +64,10 @@ class DiffusionPolicyTrainer {
     // labels: whatever the caller knows that the options above do not say), kept in the
     // checkpoint and compared on resume like the kernels. Empty: not checked.
     std::string demonstrations;
+    // What the demonstrations were made from (for the CLI, DescribeDatasetFiles() of the
+    // data folder: each file's size and CRC-32), kept and compared like the kernels, so
+    // a resume from other data of the same size is refused too. Empty: not checked.
+    std::string data;
     std::string training_json = "{}";  // recorded in the model
     // Called after every step with (step, steps, training loss, validation loss or
     // NaN, seconds elapsed).
@@ -86,13 +90,13 @@ class DiffusionPolicyTrainer {
 
   // Throws std::invalid_argument on empty or mismatched demonstrations, and
   // std::runtime_error naming the checkpoint file if it cannot be read or written or
-  // was made with other options, kernels or demonstrations.
+  // was made with other options, kernels, demonstrations or data.
   DiffusionModel Train(const Demonstrations& training, const Demonstrations& validation,
                        Summary* summary) const;
 
   // Refuses, as Train() would, a resume from options.checkpoint_path that cannot go on:
-  // no file, an unreadable one, or one made with other options, kernels or
-  // demonstrations. Everything is compared but the training set's size, which needs
+  // no file, an unreadable one, or one made with other options, kernels,
+  // demonstrations or data. Everything is compared but the training set's size, which needs
   // the demonstrations (Train() compares that too). For callers that build the
   // demonstrations first, so that a refusal comes before minutes of loading, not
   // after. Does nothing unless resuming.

@@ -1,11 +1,15 @@
 #include "models/dataset_io.h"
 
+#include <boost/crc.hpp>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
+#include <vector>
 
 #include "models/atomic_output.h"
 #include "models/csv_reader.h"
@@ -239,6 +243,29 @@ Dataset ReadDataset(const std::string& dir) {
   ReadStates(dir + "/trajectories.csv", &data);
   ReadObstacles(dir, &data);
   return data;
+}
+
+std::string DescribeDatasetFiles(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw DatasetError(dir + ": no such dataset folder");
+  json files = json::object();
+  for (const char* name : {"meta.json", "trajectories.csv", "obstacles.csv", "tracks.csv"}) {
+    const std::string path = (fs::path(dir) / name).string();
+    if (std::string_view(name) == "tracks.csv" && !fs::exists(path)) continue;
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw DatasetError(path + ": cannot open");
+    boost::crc_32_type crc;
+    std::vector<char> buffer(1 << 20);
+    uint64_t bytes = 0;
+    while (in.read(buffer.data(), buffer.size()) || in.gcount() > 0) {
+      crc.process_bytes(buffer.data(), in.gcount());
+      bytes += in.gcount();
+    }
+    if (in.bad()) throw DatasetError(path + ": read error");
+    char hex[9];
+    std::snprintf(hex, sizeof hex, "%08x", crc.checksum());
+    files[name] = {{"bytes", bytes}, {"crc32", hex}};
+  }
+  return files.dump();
 }
 
 void WriteDataset(const Dataset& data, const std::string& dir, bool overwrite) {

@@ -37,4 +37,11 @@ Dataset ReadDataset(const std::string& dir);
 
 void WriteDataset(const Dataset& dataset, const std::string& dir, bool overwrite = false);
 
+// What a dataset folder holds, wherever it lies: a JSON object giving each of its files
+// (tracks.csv only where it exists) its size and CRC-32, without parsing them. For
+// records that must tell one dataset from another without loading it: a training
+// checkpoint refuses to go on from other data. Throws DatasetError naming the folder or
+// the file it cannot read.
+std::string DescribeDatasetFiles(const std::string& dir);
+
 }  // namespace glimpse

@@ -128,7 +128,11 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                       {"goal_reached_only", args->goal_reached_only},
                                       {"expert_labels", args->expert_labels}}
                            .dump();
-    // A checkpoint that cannot go on is refused now, not after the data load.
+    // The data's files are checksummed (a fraction of a second for the recipe's 147 MB)
+    // but not parsed, so a checkpoint that cannot go on is refused now, not after the
+    // data load.
+    const std::string data_files = DescribeDatasetFiles(args->data);
+    o.data = data_files;
     DiffusionPolicyTrainer::CheckResumable(o);
 
     const Dataset data = ReadDataset(args->data);
@@ -146,6 +150,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
+                                     {"data_files", nlohmann::json::parse(data_files)},
                                      {"data_seed", data.info.seed},
                                      {"truth", data.info.truth},
                                      {"steps", o.steps},

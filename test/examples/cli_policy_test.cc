@@ -39,16 +39,37 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
   const CommandResult resumed = Glimpse(train + " --resume --force");
   ASSERT_EQ(resumed.status, 0) << resumed.err;
   EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);
-  // A checkpoint that cannot go on is refused before the data is read (here there is
-  // none to read), in one line.
-  const std::string no_data = "train-policy --data " + (dir_ / "nodata").string() + " --out " +
-                              model.string() +
-                              " --down-dims 16,32 --frame-step 8 --threads 1 --resume --force";
-  ExpectOneLineError(Glimpse(no_data + " --steps 30"),
+  // A checkpoint that cannot go on is refused before the data is parsed (here it would
+  // not parse: a state's field is not a number), in one line; other data is refused
+  // too, while the same data in another folder resumes.
+  const fs::path corrupt = dir_ / "corrupt_data";
+  fs::remove_all(corrupt);
+  fs::copy(Data(), corrupt, fs::copy_options::recursive);
+  {
+    std::string states = Slurp(corrupt / "trajectories.csv");
+    states.replace(states.rfind('\n', states.size() - 2) + 1, 1, "x");
+    std::ofstream(corrupt / "trajectories.csv") << states;
+  }
+  const std::string flags = " --out " + model.string() +
+                            " --down-dims 16,32 --frame-step 8 --threads 1 --resume --force";
+  const std::string other_data = "train-policy --data " + corrupt.string() + flags;
+  ExpectOneLineError(Glimpse(other_data + " --steps 30"),
                      "tiny.gdp.ckpt: cannot resume: made with other options");
-  ExpectOneLineError(Glimpse(no_data + " --steps 20 --frame agent"),
+  ExpectOneLineError(Glimpse(other_data + " --steps 20 --frame agent"),
                      "tiny.gdp.ckpt: cannot resume: made with the demonstrations "
                      "{\"action_stride\":4,\"expert_labels\":false,\"frame\":\"world\"");
+  ExpectOneLineError(Glimpse(other_data + " --steps 20"),
+                     "tiny.gdp.ckpt: cannot resume: made with the data {\"meta.json\"");
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + flags +
+                             " --steps 20"),
+                     "nodata: no such dataset folder");
+  const fs::path moved = dir_ / "moved_data";
+  fs::remove_all(moved);
+  fs::copy(Data(), moved, fs::copy_options::recursive);
+  const CommandResult from_copy =
+      Glimpse("train-policy --data " + moved.string() + flags + " --steps 20 --json");
+  ASSERT_EQ(from_copy.status, 0) << from_copy.err;
+  EXPECT_EQ(nlohmann::json::parse(from_copy.out)["resumed_from"], 20);
   ExpectOneLineError(Glimpse(train + " --resume --force --checkpoint " +
                              (dir_ / "none.ckpt").string()),
                      "none.ckpt: no checkpoint to resume from");

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -331,6 +332,47 @@ TEST_F(DatasetIoTest, TrailingSlashIsTheSameFolder) {
   WriteDataset(SmallDataset(), dir_ + "/", /*overwrite=*/true);
   ExpectSameDataset(SmallDataset(), ReadDataset(dir_));
   EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+// Each file's size and CRC-32, against the standard's check value: "123456789" has
+// CRC-32 cbf43926 (and the empty string 00000000). tracks.csv counts only where it
+// exists; a missing file is named.
+TEST_F(DatasetIoTest, DescribesEachFileBySizeAndCrc32) {
+  fs::create_directories(dir_);
+  WriteFile(dir_ + "/meta.json", "123456789");
+  WriteFile(dir_ + "/trajectories.csv", "");
+  WriteFile(dir_ + "/obstacles.csv", "a");
+  EXPECT_EQ(nlohmann::json::parse(DescribeDatasetFiles(dir_)),
+            nlohmann::json::parse(R"({"meta.json": {"bytes": 9, "crc32": "cbf43926"},
+                                      "trajectories.csv": {"bytes": 0, "crc32": "00000000"},
+                                      "obstacles.csv": {"bytes": 1, "crc32": "e8b7be43"}})"));
+  WriteFile(dir_ + "/tracks.csv", "123456789");
+  EXPECT_EQ(nlohmann::json::parse(DescribeDatasetFiles(dir_))["tracks.csv"]["crc32"], "cbf43926");
+  fs::remove(dir_ + "/obstacles.csv");
+  try {
+    DescribeDatasetFiles(dir_);
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(dir_ + "/obstacles.csv: cannot open"));
+  }
+  EXPECT_THROW(DescribeDatasetFiles(dir_ + "/nowhere"), DatasetError);
+}
+
+// A written dataset: one changed byte changes the description, a copy elsewhere does
+// not (it describes contents, not a place).
+TEST_F(DatasetIoTest, DescriptionFollowsTheContentsNotThePlace) {
+  WriteDataset(SmallDataset(), dir_);
+  const std::string description = DescribeDatasetFiles(dir_);
+  const std::string copy = dir_ + "_copy";
+  fs::remove_all(copy);
+  fs::copy(dir_, copy, fs::copy_options::recursive);
+  EXPECT_EQ(DescribeDatasetFiles(copy), description);
+  std::string states = ReadFile(copy + "/trajectories.csv");
+  const size_t last_digit = states.find_last_of("0123456789");
+  states[last_digit] = states[last_digit] == '1' ? '2' : '1';
+  WriteFile(copy + "/trajectories.csv", states);
+  EXPECT_NE(DescribeDatasetFiles(copy), description);
+  fs::remove_all(copy);
 }
 
 TEST_F(DatasetIoTest, EmptyDatasetIsNotWritten) {

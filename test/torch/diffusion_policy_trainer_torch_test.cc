@@ -156,6 +156,7 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   o.validation_every = 20;
   o.kernels = R"({"aten":"avx2","onednn":"avx2"})";
   o.demonstrations = R"({"frame":"world"})";
+  o.data = R"({"meta.json":{"bytes":9,"crc32":"cbf43926"}})";
   const DiffusionModel straight = DiffusionPolicyTrainer(o).Train(p.training, p.validation, nullptr);
 
   o.checkpoint_path = (dir / "run.ckpt").string();
@@ -241,15 +242,32 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
     EXPECT_THAT(e.what(), ::testing::HasSubstr(demonstrations_refused));
   }
 
+  // So is other data (of the same size: these are the same demonstrations).
+  DiffusionPolicyTrainer::Options elsewhere = o;
+  elsewhere.data = R"({"meta.json":{"bytes":9,"crc32":"e8b7be43"}})";
+  const std::string data_refused =
+      "run.ckpt: cannot resume: made with the data {\"meta.json\":{\"bytes\":9,\"crc32\":"
+      "\"cbf43926\"}}, now {\"meta.json\":{\"bytes\":9,\"crc32\":\"e8b7be43\"}}";
+  EXPECT_THAT(refusal(elsewhere), ::testing::HasSubstr(data_refused));
+  try {
+    DiffusionPolicyTrainer(elsewhere).Train(p.training, p.validation, nullptr);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(data_refused));
+  }
+
   DiffusionPolicyTrainer::Options unrecorded = o;
   unrecorded.resume = false;
   unrecorded.kernels.clear();
   unrecorded.demonstrations.clear();
+  unrecorded.data.clear();
   DiffusionPolicyTrainer(unrecorded).Train(p.training, p.validation, nullptr);
   wider.resume = true;
   EXPECT_NO_THROW(DiffusionPolicyTrainer(wider).Train(p.training, p.validation, nullptr));
   relabelled.resume = true;
   EXPECT_NO_THROW(DiffusionPolicyTrainer(relabelled).Train(p.training, p.validation, nullptr));
+  elsewhere.resume = true;
+  EXPECT_NO_THROW(DiffusionPolicyTrainer(elsewhere).Train(p.training, p.validation, nullptr));
   fs::remove_all(dir);
 }
 
