@@ -248,13 +248,13 @@ Dataset ReadDataset(const std::string& dir) {
 std::string DescribeDatasetFiles(const std::string& dir) {
   if (!fs::is_directory(dir)) throw DatasetError(dir + ": no such dataset folder");
   json files = json::object();
+  std::vector<char> buffer(1 << 20);
   for (const char* name : {"meta.json", "trajectories.csv", "obstacles.csv", "tracks.csv"}) {
     const std::string path = (fs::path(dir) / name).string();
     if (std::string_view(name) == "tracks.csv" && !fs::exists(path)) continue;
     std::ifstream in(path, std::ios::binary);
     if (!in) throw DatasetError(path + ": cannot open");
     boost::crc_32_type crc;
-    std::vector<char> buffer(1 << 20);
     uint64_t bytes = 0;
     while (in.read(buffer.data(), buffer.size()) || in.gcount() > 0) {
       crc.process_bytes(buffer.data(), in.gcount());

@@ -128,7 +128,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                       {"goal_reached_only", args->goal_reached_only},
                                       {"expert_labels", args->expert_labels}}
                            .dump();
-    // The data's files are checksummed (a fraction of a second for the recipe's 147 MB)
+    // The data's files are checksummed (about half a second for the recipe's 147 MB)
     // but not parsed, so a checkpoint that cannot go on is refused now, not after the
     // data load.
     const std::string data_files = DescribeDatasetFiles(args->data);

@@ -234,13 +234,16 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   const std::string demonstrations_refused =
       "run.ckpt: cannot resume: made with the demonstrations {\"frame\":\"world\"}, now "
       "{\"frame\":\"agent\"}";
+  auto training_refusal = [&p](const DiffusionPolicyTrainer::Options& options) {
+    try {
+      DiffusionPolicyTrainer(options).Train(p.training, p.validation, nullptr);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("not refused");
+  };
   EXPECT_THAT(refusal(relabelled), ::testing::HasSubstr(demonstrations_refused));
-  try {
-    DiffusionPolicyTrainer(relabelled).Train(p.training, p.validation, nullptr);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr(demonstrations_refused));
-  }
+  EXPECT_THAT(training_refusal(relabelled), ::testing::HasSubstr(demonstrations_refused));
 
   // So is other data (of the same size: these are the same demonstrations).
   DiffusionPolicyTrainer::Options elsewhere = o;
@@ -249,12 +252,7 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
       "run.ckpt: cannot resume: made with the data {\"meta.json\":{\"bytes\":9,\"crc32\":"
       "\"cbf43926\"}}, now {\"meta.json\":{\"bytes\":9,\"crc32\":\"e8b7be43\"}}";
   EXPECT_THAT(refusal(elsewhere), ::testing::HasSubstr(data_refused));
-  try {
-    DiffusionPolicyTrainer(elsewhere).Train(p.training, p.validation, nullptr);
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr(data_refused));
-  }
+  EXPECT_THAT(training_refusal(elsewhere), ::testing::HasSubstr(data_refused));
 
   DiffusionPolicyTrainer::Options unrecorded = o;
   unrecorded.resume = false;
