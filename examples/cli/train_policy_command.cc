@@ -131,8 +131,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
     // The data's files are checksummed (about half a second for the recipe's 147 MB)
     // but not parsed, so a checkpoint that cannot go on is refused now, not after the
     // data load.
-    const std::string data_files = DescribeDatasetFiles(args->data);
-    o.data = data_files;
+    o.data = DescribeDatasetFiles(args->data);
     DiffusionPolicyTrainer::CheckResumable(o);
 
     const Dataset data = ReadDataset(args->data);
@@ -150,7 +149,7 @@ void AddTrainPolicyCommand(CLI::App& app) {
         if (std::abs(WrapAngle(x.psi - x.phi)) > 1e-9) o.policy.body_fixed_sensor = false;
     o.training_json = nlohmann::json{{"data", args->data},
                                      {"scenario", data.info.scenario},
-                                     {"data_files", nlohmann::json::parse(data_files)},
+                                     {"data_files", nlohmann::json::parse(o.data)},
                                      {"data_seed", data.info.seed},
                                      {"truth", data.info.truth},
                                      {"steps", o.steps},
