@@ -185,7 +185,10 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
       w.obstacles.push_back(Obstacle::Replayed({c}, dt, radius));  // track filled below
       replayed.emplace_back(t, static_cast<long>(w.obstacles.size() - 1));
     } else {
-      csv.Fail(2, "'" + std::string(motion) + "'; expected static, constant_velocity or replayed");
+      // Appended rather than "'" + std::string(motion): GCC 12 warns (-Wrestrict) on the
+      // insert at offset 0 that operator+(const char*, string&&) inlines.
+      csv.Fail(2, std::string("'").append(motion).append(
+                      "'; expected static, constant_velocity or replayed"));
     }
   }
   if (replayed.empty()) return;

@@ -234,6 +234,18 @@ TEST_F(DatasetIoTest, NonNumericObstacleFieldIsNamed) {
   EXPECT_THAT(error, HasSubstr("field 'radius'"));
 }
 
+TEST_F(DatasetIoTest, UnknownObstacleMotionIsNamedWithTheChoices) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/obstacles.csv";
+  auto fields = Fields(csv, 2);
+  fields[2] = "spinning";  // motion
+  ReplaceLine(csv, 2, Join(fields));
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("obstacles.csv:2:"));
+  EXPECT_THAT(error, HasSubstr("field 'motion'"));
+  EXPECT_THAT(error, HasSubstr("'spinning'; expected static, constant_velocity or replayed"));
+}
+
 TEST_F(DatasetIoTest, TruncatedFileIsReported) {
   WriteDataset(SmallDataset(), dir_);
   const fs::path csv = dir_ + "/trajectories.csv";
