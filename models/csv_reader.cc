@@ -22,6 +22,12 @@ std::vector<std::string_view> Split(std::string_view line) {
   return out;
 }
 
+// 'field', appended rather than "'" + std::string(field): GCC 12 warns (-Wrestrict, a
+// false positive) on the insert at offset 0 that operator+(const char*, string&&) inlines.
+std::string Quoted(std::string_view field) {
+  return std::string("'").append(field).append("'");
+}
+
 }  // namespace
 
 CsvReader::CsvReader(const std::string& path, std::vector<std::string> columns)
@@ -68,8 +74,8 @@ double CsvReader::Number(size_t i) const {
   double value = 0.0;
   const auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), value);
   if (ec != std::errc() || ptr != f.data() + f.size() || f.empty())
-    Fail(i, "'" + std::string(f) + "' is not a number");
-  if (!std::isfinite(value)) Fail(i, "'" + std::string(f) + "' is not finite");
+    Fail(i, Quoted(f) + " is not a number");
+  if (!std::isfinite(value)) Fail(i, Quoted(f) + " is not finite");
   return value;
 }
 
@@ -78,7 +84,7 @@ long CsvReader::Integer(size_t i) const {
   long value = 0;
   const auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), value);
   if (ec != std::errc() || ptr != f.data() + f.size() || f.empty())
-    Fail(i, "'" + std::string(f) + "' is not an integer");
+    Fail(i, Quoted(f) + " is not an integer");
   return value;
 }
 

@@ -59,7 +59,7 @@ CountedProblem MakeProblem(std::function<double(const std::vector<double>&)> f,
     return ObjectiveValue{f(p), standard_error};
   };
   for (size_t i = 0; i < lower.size(); ++i)
-    c.problem.names.push_back("p" + std::to_string(i));
+    c.problem.names.push_back(std::string("p").append(std::to_string(i)));
   c.problem.estimated = std::move(estimated);
   c.problem.lower = std::move(lower);
   c.problem.upper = std::move(upper);

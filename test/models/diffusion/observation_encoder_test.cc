@@ -173,8 +173,11 @@ TEST(ObservationEncoderTest, GoalFrameByHand) {
   turned.state.phi = turned.state.psi = -1.1;
   std::vector<float> again(c.frame_dim());
   EncodeFrame(turned, c, again);
-  for (size_t i = 0; i < out.size(); ++i)
-    if (i < 2 || i > 5) EXPECT_EQ(again[i], out[i]) << i;
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (i < 2 || i > 5) {
+      EXPECT_EQ(again[i], out[i]) << i;
+    }
+  }
 }
 
 TEST(ObservationEncoderTest, ActionsRotateIntoTheGoalFrameAndBack) {
