@@ -12,6 +12,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "models/agent_model.h"
@@ -128,6 +129,111 @@ TEST(SmoothedLikelihoodTest, IsBitIdenticalOnOneAndTwoThreads) {
     EXPECT_EQ(va.value, vb.value);
     EXPECT_EQ(va.gradient, vb.gradient);
     EXPECT_EQ(va.per_trajectory, vb.per_trajectory);
+  }
+}
+
+// The smoothed log-likelihood and its gradient by brute force: every subset of every
+// step's candidates, its weight the plain product of q and 1 - q (candidates below
+// kNegligibleWeight at q = 0, as the engine counts them), the terms summed in long
+// double from their logs; subsets of zero weight are no terms. The gradient is the
+// derivative of that sum, sum_s +-(w_s / factor_b) pi_s per candidate b, times dq_b.
+SmoothedValue BruteForceSmoothed(const TrajectoryLikelihood& engine,
+                                 const std::vector<double>& params, double temperature) {
+  const auto& cache = engine.cache();
+  const auto& observation = *engine.model().observation;
+  const size_t n_par = params.size();
+  long double total = 0.0L;
+  std::vector<long double> gradient(n_par, 0.0L);
+  for (size_t i = 0; i < cache.constant.size(); ++i) {
+    total += cache.constant[i];
+    size_t cand = cache.trajectory_candidates[i], table = cache.trajectory_tables[i];
+    for (size_t k = cache.trajectory_begin[i]; k < cache.trajectory_begin[i + 1]; ++k) {
+      const size_t nc = cache.steps[k].num_candidates;
+      std::vector<long double> q(nc);
+      std::vector<std::vector<double>> dq(nc, std::vector<double>(n_par, 0.0));
+      for (size_t b = 0; b < nc; ++b) {
+        double qb = 0.0;
+        observation.SmoothProbability(cache.candidates[cand + b], params, temperature, &qb,
+                                      dq[b]);
+        q[b] = qb < SmoothedLikelihood::kNegligibleWeight ? 0.0L : std::min(qb, 1.0);
+        if (q[b] == 0.0L) dq[b].assign(n_par, 0.0);
+      }
+      auto factor = [&](size_t s, size_t b) { return (s >> b) & 1u ? q[b] : 1.0L - q[b]; };
+      std::vector<std::pair<size_t, long double>> terms;  // subset, log(w_s pi_s)
+      for (size_t s = 0; s < (size_t{1} << nc); ++s) {
+        long double a = cache.log_policy[table + s];
+        bool zero = false;
+        for (size_t b = 0; b < nc && !zero; ++b) {
+          zero = factor(s, b) == 0.0L;
+          if (!zero) a += std::log(factor(s, b));
+        }
+        if (!zero) terms.push_back({s, a});
+      }
+      long double best = -std::numeric_limits<long double>::infinity();
+      for (const auto& [s, a] : terms) best = std::max(best, a);
+      long double sum = 0.0L;
+      std::vector<long double> dsum(nc, 0.0L);
+      for (const auto& [s, a] : terms) {
+        const long double e = std::exp(a - best);
+        sum += e;
+        for (size_t b = 0; b < nc; ++b)
+          if (q[b] > 0.0L) dsum[b] += ((s >> b) & 1u ? e : -e) / factor(s, b);
+      }
+      total += best + std::log(sum);
+      for (size_t b = 0; b < nc; ++b)
+        for (size_t p = 0; p < n_par; ++p) gradient[p] += dsum[b] / sum * dq[b][p];
+      cand += nc;
+      table += size_t{1} << nc;
+    }
+  }
+  SmoothedValue out;
+  out.value = static_cast<double>(total);
+  for (long double g : gradient) out.gradient.push_back(static_cast<double>(g));
+  return out;
+}
+
+// Smoothed and brute-force sums: the same terms in another order and precision.
+constexpr double kBruteForceRelativeTolerance = 1e-10;
+
+// At p_obs = 1 a candidate well inside the smooth cone has q = 1: every subset leaving
+// it out has weight 0, and the others must still be summed (in logs). Value and
+// gradient match the brute force; at the truth, where no candidate sits at q within
+// rounding of 1 while a better subset leaves it out, the gradient along r_obs and
+// theta_obs (p_obs held at 1) also matches central differences.
+TEST(SmoothedLikelihoodTest, IsExactAndFiniteAtPObsOne) {
+  const auto data = testing::SmallPaperDataset(
+      {.r_obs = 40.0, .theta_obs = 0.5, .p_obs = 1.0, .trajectories = 4, .max_steps = 500,
+       .seed = 31});
+  const TrajectoryLikelihood engine(data, PaperAgentModel(), kLower, kUpper, Options());
+  ASSERT_EQ(engine.cache().live_steps, 0u);
+  const SmoothedLikelihood smooth(engine);
+  for (double t : {0.002, 0.0005}) {
+    for (const std::vector<double>& p : {std::vector<double>{40.0, 0.5, 1.0}, {45.0, 0.6, 1.0},
+                                         {50.0, 0.4, 1.0}}) {
+      const std::string where = "at (" + std::to_string(p[0]) + ", " + std::to_string(p[1]) +
+                                ", 1), temperature " + std::to_string(t);
+      const SmoothedValue v = smooth.Evaluate(p, t);
+      const SmoothedValue brute = BruteForceSmoothed(engine, p, t);
+      EXPECT_NEAR(v.value, brute.value, kBruteForceRelativeTolerance * std::abs(brute.value))
+          << where;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_TRUE(std::isfinite(v.gradient[k])) << k << " " << where;
+        EXPECT_NEAR(v.gradient[k], brute.gradient[k],
+                    kBruteForceRelativeTolerance * std::max(std::abs(brute.gradient[k]), 1.0))
+            << "parameter " << k << " " << where;
+      }
+    }
+  }
+  const std::vector<double> truth = {40.0, 0.5, 1.0};
+  const SmoothedValue v = smooth.Evaluate(truth, 0.002);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<double> plus = truth, minus = truth;
+    plus[k] += kSteps[k];
+    minus[k] -= kSteps[k];
+    const double fd = (smooth.Evaluate(plus, 0.002).value - smooth.Evaluate(minus, 0.002).value) /
+                      (2.0 * kSteps[k]);
+    EXPECT_NEAR(v.gradient[k], fd, kGradientRelativeTolerance * std::max(std::abs(fd), 1.0))
+        << "parameter " << k;
   }
 }
 
