@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "inference/parallel.h"
 #include "inference/step_term.h"
@@ -61,6 +62,18 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
   if (!(lower < upper) || lower < engine.lower()[index] || upper > engine.upper()[index])
     throw std::invalid_argument("profile: [lower, upper] for " + specs[index].name +
                                 " must be non-empty and inside the engine's box");
+  // The others as Evaluate checks them: outside the box the cache lacks candidates they
+  // detect, and a p_obs outside [0, 1] gives negative weights.
+  if (params.size() != specs.size())
+    throw std::invalid_argument("profile: expected " + std::to_string(specs.size()) +
+                                " parameters");
+  for (size_t i = 0; i < specs.size(); ++i)
+    if (static_cast<int>(i) != index &&
+        !(params[i] >= engine.lower()[i] && params[i] <= engine.upper()[i]))
+      throw std::invalid_argument("profile: " + specs[i].name + " = " +
+                                  std::to_string(params[i]) + " is outside the engine's box [" +
+                                  std::to_string(engine.lower()[i]) + ", " +
+                                  std::to_string(engine.upper()[i]) + "]");
   const auto& cache = engine.cache();
   const auto& model = engine.model();
   std::vector<double> at(params.begin(), params.end());

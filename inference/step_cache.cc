@@ -115,8 +115,12 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
         out.ids.push_back(static_cast<uint32_t>(k));
         all.push_back({c, o.radius()});
       }
-      if (all.size() > 4096)
-        throw std::invalid_argument(Where(i, t) + ": more than 4096 candidate obstacles");
+      if (all.size() > kMaxStepCandidates)
+        throw std::invalid_argument(
+            Where(i, t) + ": " + std::to_string(all.size()) +
+            " candidate obstacles, more than the " + std::to_string(kMaxStepCandidates) +
+            " a step's detection masks hold; narrow the search box so that fewer "
+            "obstacles are detectable");
       step.num_candidates = static_cast<uint16_t>(all.size());
       if (all.empty()) {
         out.constant += LogPolicyOf(model, score, x, u, context, {});
@@ -171,7 +175,9 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
     tables += l.tables.size();
     relevant += l.relevant.size();
     cache.constant.push_back(l.constant);
-    cache.num_steps.push_back(data.trajectories[i].states.size() - 1);
+    // A trajectory of one state (or none) has no action to score.
+    const size_t states = data.trajectories[i].states.size();
+    cache.num_steps.push_back(states > 0 ? states - 1 : 0);
     cache.max_candidates = std::max(cache.max_candidates, l.max_candidates);
     cache.live_steps += l.live;
   }

@@ -39,6 +39,11 @@ struct CachedStep {
   bool tabled() const { return num_relevant > 0; }
 };
 
+// A step's detection outcomes are 64-bit masks (bit i = candidate i detected) in the
+// tables, the Monte Carlo draws, the exact profile and LiveLogPolicy, so a step may
+// have at most this many candidates; BuildStepCache refuses more, naming the step.
+inline constexpr size_t kMaxStepCandidates = 64;
+
 struct StepCache {
   std::vector<CachedStep> steps;        // steps with candidates, grouped by trajectory
   std::vector<size_t> trajectory_begin;  // trajectory i owns steps[begin[i], begin[i+1])
@@ -63,8 +68,9 @@ struct StepCacheOptions {
 };
 
 // Throws std::invalid_argument naming the trajectory and step on a non-finite state or
-// recovered action, on a scoring noise that is not a proper density, or when the
-// dataset's recorded dynamics are not the model's.
+// recovered action, or on more than kMaxStepCandidates candidates; on a scoring noise
+// that is not a proper density, or when the dataset's recorded dynamics are not the
+// model's.
 StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
                          const ActionNoise& scoring, std::span<const double> lower,
                          std::span<const double> upper, const StepCacheOptions& options);

@@ -246,6 +246,23 @@ TEST(ExactProfileTest, RangeOutsideTheEngineBoxIsNamed) {
   EXPECT_EQ(ProfileError(engine, kTruth, 0, kLower[0], kUpper[0]), "(no error)");
 }
 
+// The parameters held fixed are checked as Evaluate checks them: outside the box the
+// cache lacks candidates they detect, and p_obs = 1.5 would weigh subsets negatively.
+TEST(ExactProfileTest, FixedParametersOutsideTheEngineBoxAreNamed) {
+  const auto engine = MakeEngine();
+  const std::string p_obs = ProfileError(engine, {40.0, 0.5, 1.5}, 0, kLower[0], kUpper[0]);
+  EXPECT_THAT(p_obs, HasSubstr("p_obs = 1.5"));
+  EXPECT_THAT(p_obs, HasSubstr("outside the engine's box"));
+  EXPECT_THAT(ProfileError(engine, {40.0, 1.2, 0.7}, 0, kLower[0], kUpper[0]),
+              HasSubstr("theta_obs = 1.2"));
+  EXPECT_THAT(ProfileError(engine, {90.0, 0.5, 0.7}, 1, kLower[1], kUpper[1]),
+              HasSubstr("r_obs = 90"));
+  // The profiled coordinate's own value is replaced, so it may lie anywhere.
+  EXPECT_EQ(ProfileError(engine, {90.0, 0.5, 0.7}, 0, kLower[0], kUpper[0]), "(no error)");
+  EXPECT_THAT(ProfileError(engine, {40.0, 0.5}, 0, kLower[0], kUpper[0]),
+              HasSubstr("expected 3 parameters"));
+}
+
 TEST(ExactProfileTest, OtherMisuse) {
   EXPECT_THAT(ProfileError(MakeEngine(), kTruth, 3, 0.4, 0.9), HasSubstr("index out of range"));
   EXPECT_THAT(ProfileError(MakeEngine(), kTruth, -1, 0.4, 0.9), HasSubstr("index out of range"));
