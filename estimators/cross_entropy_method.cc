@@ -90,7 +90,11 @@ EstimateResult CrossEntropyMethod::DoEstimate(const EstimationProblem& problem,
   summary.initial_value = best.value;
   const int n_elite = std::max(1, static_cast<int>(std::round(o.elite_fraction * o.population)));
   std::vector<Sample> elites{best};
-  int stale = 0;
+  // best_values[n]: the best value after n iterations (0: the start). The run stops
+  // when the best gained at most improvement_tolerance over the last `patience`
+  // iterations, in total: a run that gains a little every iteration, each step below
+  // the tolerance, is still climbing and must go on.
+  std::vector<double> best_values{best.value};
   summary.termination = TerminationType::kMaxIterations;
   summary.message = "reached max_iterations = " + std::to_string(o.max_iterations);
   for (int it = 0; it < o.max_iterations; ++it) {
@@ -131,9 +135,8 @@ EstimateResult CrossEntropyMethod::DoEstimate(const EstimationProblem& problem,
     elites = pool;
     ++summary.iterations;
 
-    const double previous = best.value;
     if (elites.front().value > best.value) best = elites.front();
-    stale = best.value > previous + o.improvement_tolerance ? 0 : stale + 1;
+    best_values.push_back(best.value);
 
     bool converged = true;
     for (size_t k = 0; k < dim; ++k) {
@@ -166,9 +169,11 @@ EstimateResult CrossEntropyMethod::DoEstimate(const EstimationProblem& problem,
       summary.message = "every std below tolerance x bound width";
       break;
     }
-    if (stale >= o.patience) {
+    if (summary.iterations >= o.patience &&
+        !(best.value > best_values[summary.iterations - o.patience] + o.improvement_tolerance)) {
       summary.termination = TerminationType::kNoImprovement;
-      summary.message = "best value unchanged for " + std::to_string(o.patience) + " iterations";
+      summary.message = "best value gained at most " + std::to_string(o.improvement_tolerance) +
+                        " nats over the last " + std::to_string(o.patience) + " iterations";
       break;
     }
   }

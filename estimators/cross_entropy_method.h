@@ -9,8 +9,8 @@
 // moved (drift_floor: the elites of a narrow distribution sit on its leading side, so
 // the mean moves about one std an iteration, and a std shrinking meanwhile would freeze
 // it on a slope). It stops when every std_k is below tolerance x width (converged),
-// when the best value has not improved by more than improvement_tolerance for
-// `patience` iterations, or on the budget. The estimate
+// when the best value gained at most improvement_tolerance over the last `patience`
+// iterations together (a slow steady climb goes on), or on the budget. The estimate
 // is the best point evaluated: the objective is exact (or uses common random numbers),
 // so the best observation is not a lucky draw of noise.
 //
@@ -34,7 +34,7 @@ class CrossEntropyMethod final : public Estimator {
     // Absolute, in nats: far below the 1.92 nats that bound a 95% likelihood interval,
     // so gains smaller than this do not change what the data say, only the budget.
     double improvement_tolerance = 0.05;
-    int patience = 12;                // iterations without improvement before stopping
+    int patience = 12;  // stop when the best gained <= improvement_tolerance in this many
     int max_iterations = 200;
     bool elitism = true;              // keep the previous elites in the selection pool
     // a for the std, in (0, 1]. Slower than the mean's on purpose: the likelihood is a

@@ -130,6 +130,52 @@ TEST(CrossEntropyMethodTest, ReportsFailureWhenEveryValueIsNonFinite) {
   EXPECT_EQ(r.summary.non_finite_evaluations, r.summary.evaluations);
 }
 
+// An objective that depends on the iteration only: the start scores 0 and every point
+// of iteration n scores n x gain (n from 1), so the best gains exactly `gain` per
+// iteration whatever is drawn.
+EstimationProblem RisingProblem(double gain, int population) {
+  EstimationProblem p = QuadraticProblem();
+  auto calls = std::make_shared<int>(0);
+  p.objective = [calls, gain, population](const std::vector<double>&) {
+    const int iteration = (*calls + population - 1) / population;
+    ++*calls;
+    return ObjectiveValue{gain * iteration, 0.0};
+  };
+  return p;
+}
+
+// README: CEM stops when "a best that gained less than 0.05 nats in 12 iterations".
+// A climb of 0.04 nats per iteration gains 0.48 nats in any 12: it must go on.
+TEST(CrossEntropyMethodTest, ASlowSteadyClimbIsNotStoppedForNoImprovement) {
+  CrossEntropyMethod::Options o;
+  o.max_iterations = 30;
+  ASSERT_LT(0.04, o.improvement_tolerance);
+  const EstimateResult r =
+      CrossEntropyMethod(o).Estimate(RisingProblem(0.04, o.population), Budget());
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations) << r.summary.message;
+  EXPECT_EQ(r.summary.iterations, 30);
+  EXPECT_NEAR(r.log_likelihood, 30 * 0.04, 1e-12);
+}
+
+TEST(CrossEntropyMethodTest, AFlatObjectiveStopsAfterPatienceIterations) {
+  CrossEntropyMethod::Options o;
+  o.max_iterations = 30;
+  const EstimateResult r =
+      CrossEntropyMethod(o).Estimate(RisingProblem(0.0, o.population), Budget());
+  EXPECT_EQ(r.summary.termination, TerminationType::kNoImprovement) << r.summary.message;
+  EXPECT_EQ(r.summary.iterations, o.patience);
+  EXPECT_THAT(r.summary.message, HasSubstr("12 iterations"));
+  // Gaining just over the tolerance in `patience` iterations goes on; just under stops.
+  const double per_iteration = o.improvement_tolerance / o.patience;
+  const EstimateResult above =
+      CrossEntropyMethod(o).Estimate(RisingProblem(1.1 * per_iteration, o.population), Budget());
+  EXPECT_EQ(above.summary.termination, TerminationType::kMaxIterations) << above.summary.message;
+  const EstimateResult below =
+      CrossEntropyMethod(o).Estimate(RisingProblem(0.9 * per_iteration, o.population), Budget());
+  EXPECT_EQ(below.summary.termination, TerminationType::kNoImprovement);
+  EXPECT_EQ(below.summary.iterations, o.patience);
+}
+
 // ---------------------------------------------------------------------------------
 // Validation.
 
