@@ -24,11 +24,12 @@ double Logistic(double u) { return 1.0 / (1.0 + std::exp(-u)); }
 class SmoothedCost final : public ceres::FirstOrderFunction {
  public:
   // Evaluations stop (Evaluate returns false, which ends the L-BFGS stage) once
-  // *evaluations reaches limit.
+  // *evaluations reaches limit. Non-finite values are counted in *non_finite.
   SmoothedCost(const SmoothedLikelihood& smooth, const EstimationProblem& problem,
-               double temperature, double scale, int* evaluations, int limit)
+               double temperature, double scale, int* evaluations, int limit,
+               int* non_finite = nullptr)
       : smooth_(smooth), problem_(problem), temperature_(temperature), scale_(scale),
-        evaluations_(evaluations), limit_(limit) {}
+        evaluations_(evaluations), limit_(limit), non_finite_(non_finite) {}
 
   std::vector<double> Full(const double* u) const {
     std::vector<double> x = problem_.start;
@@ -44,7 +45,10 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
     const std::vector<double> x = Full(u);
     const SmoothedValue v = smooth_.Evaluate(x, temperature_);
     ++*evaluations_;
-    if (!std::isfinite(v.value)) return false;
+    if (!std::isfinite(v.value)) {
+      if (non_finite_) ++*non_finite_;
+      return false;
+    }
     *cost = -v.value * scale_;
     if (gradient) {
       for (size_t k = 0; k < problem_.estimated.size(); ++k) {
@@ -64,7 +68,22 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
   double temperature_, scale_;
   int* evaluations_;
   int limit_;
+  int* non_finite_;
 };
+
+// The estimator's termination for the last L-BFGS stage's. FAILURE leaves that stage's
+// parameters where it started (a numerical failure: the line search found no valid
+// step, or the cost could not be evaluated).
+TerminationType FromCeres(ceres::TerminationType type) {
+  switch (type) {
+    case ceres::CONVERGENCE:
+    case ceres::USER_SUCCESS: return TerminationType::kConverged;
+    case ceres::NO_CONVERGENCE: return TerminationType::kMaxIterations;
+    case ceres::FAILURE:
+    case ceres::USER_FAILURE: return TerminationType::kFailure;
+  }
+  return TerminationType::kFailure;
+}
 
 }  // namespace
 
@@ -86,6 +105,7 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
   EstimatorSummary& summary = result.summary;
   summary.initial_value = problem.objective(problem.start).value;
   ++summary.evaluations;
+  if (!std::isfinite(summary.initial_value)) ++summary.non_finite_evaluations;
 
   // Start inside the open box: logistic^-1 of the start, nudged off the bounds.
   const size_t dim = problem.estimated.size();
@@ -98,7 +118,9 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
   }
   const double scale = 1.0 / static_cast<double>(problem.likelihood->data().num_steps());
   std::string stages;
-  int smooth_evaluations = 0;
+  int smooth_evaluations = 0, smooth_non_finite = 0;
+  ceres::TerminationType last = ceres::FAILURE;
+  std::string last_message;
   // The budget counts hard and smooth evaluations alike; one hard evaluation per stage
   // and the final one are kept back.
   const int budget = options.max_evaluations;
@@ -110,7 +132,8 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
       out_of_budget = true;
       break;
     }
-    auto* cost = new SmoothedCost(smooth, problem, t, scale, &smooth_evaluations, smooth_limit);
+    auto* cost = new SmoothedCost(smooth, problem, t, scale, &smooth_evaluations, smooth_limit,
+                                  &smooth_non_finite);
     ceres::GradientProblem gradient_problem(cost);  // takes ownership
     ceres::GradientProblemSolver::Options solver;
     solver.line_search_direction_type = ceres::LBFGS;
@@ -122,11 +145,14 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     ceres::GradientProblemSolver::Summary s;
     ceres::Solve(solver, gradient_problem, u.data(), &s);
     ++summary.iterations;
+    last = s.termination_type;
+    last_message = s.message;
     const std::vector<double> x = cost->Full(u.data());
     std::vector<double> point;
     for (int i : problem.estimated) point.push_back(x[i]);
     const double hard = problem.objective(x).value;
     ++summary.evaluations;
+    if (!std::isfinite(hard)) ++summary.non_finite_evaluations;
     summary.trace.push_back({summary.evaluations + smooth_evaluations, hard, point});
     if (options.progress) options.progress(summary.iterations, summary.evaluations, hard);
     stages += (stages.empty() ? "" : "; ") + std::string("T=") + std::to_string(t) + ": " +
@@ -136,10 +162,20 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
   }
   result.params = SmoothedCost(smooth, problem, options_.final_temperature, scale,
                                &smooth_evaluations, 0).Full(u.data());
+  const int all_smooth = smooth_evaluations;
   summary.evaluations += smooth_evaluations;
+  summary.non_finite_evaluations += smooth_non_finite;
   smooth_evaluations = 0;
-  summary.termination = TerminationType::kConverged;
+  // Why it stopped is why the last stage stopped, the one whose point is returned.
+  summary.termination = FromCeres(last);
   summary.message = "annealed L-BFGS (" + stages + ")";
+  if (summary.iterations > 0 && all_smooth > 0 && smooth_non_finite == all_smooth)
+    summary.message += "; every smoothed-likelihood evaluation was non-finite";
+  else if (last == ceres::NO_CONVERGENCE)
+    summary.message += "; the last stage reached max_iterations_per_stage = " +
+                       std::to_string(options_.max_iterations_per_stage);
+  else if (summary.termination == TerminationType::kFailure)
+    summary.message += "; the last stage failed: " + last_message;
 
   // The hard finish needs room for a few sweeps; without it, stop at the budget.
   constexpr int kFinishBudget = 10;
@@ -168,10 +204,28 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     const EstimateResult hard = ProfileEstimator(sweeps).Estimate(finish, rest);
     result.params = hard.params;
     summary.evaluations += hard.summary.evaluations;
+    summary.non_finite_evaluations += hard.summary.non_finite_evaluations;
     summary.message += "; then exact sweeps on the hard likelihood: " + hard.summary.message;
   }
   result.log_likelihood = problem.objective(result.params).value;
   ++summary.evaluations;
+  if (!std::isfinite(result.log_likelihood)) ++summary.non_finite_evaluations;
+  // Never worse than the start on the reported (hard) objective: the smooth optimum can
+  // sit lower on the hard likelihood than a start already on its maximum (a chain's
+  // first estimator). Without the hard finish the caller asked for the smooth optimum
+  // itself, which a few temperatures off the cone's cliff is far down the hard one.
+  if (options_.finish_on_hard && !(result.log_likelihood >= summary.initial_value) &&
+      !std::isnan(summary.initial_value)) {
+    if (std::isfinite(summary.initial_value))
+      summary.message += "; the result was no better than the start on the hard likelihood, "
+                         "so the start is returned";
+    result.params = problem.start;
+    result.log_likelihood = summary.initial_value;
+  }
+  if (!std::isfinite(result.log_likelihood)) {
+    summary.termination = TerminationType::kFailure;
+    summary.message += "; the objective was non-finite at the start and at the result";
+  }
   summary.final_value = result.log_likelihood;
   return result;
 }

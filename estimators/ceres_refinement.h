@@ -9,8 +9,10 @@
 // warm-starting each stage. Smoothing moves the optimum by about the temperature, so
 // it finishes on the hard likelihood (finish_on_hard): exact profile sweeps for the
 // parameters with membership thresholds, golden section within 2% of the bounds
-// around the smooth optimum for the others. The reported log-likelihood is always the
-// hard one, from EstimationProblem::objective.
+// around the smooth optimum for the others; with it, the result is never worse than the
+// start on the hard likelihood (the start comes back, and the message says so). The
+// reported log-likelihood is always the hard one, from EstimationProblem::objective.
+// The termination is the last L-BFGS stage's (converged, out of iterations, failed).
 #pragma once
 
 #include "estimators/estimator.h"

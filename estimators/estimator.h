@@ -62,7 +62,7 @@ enum class TerminationType {
   kNoImprovement,      // the best value stopped improving for `patience` iterations
   kMaxEvaluations,     // the evaluation budget ran out
   kMaxIterations,
-  kFailure,            // every evaluation was non-finite
+  kFailure,            // every evaluation non-finite, or a numerical failure (see message)
 };
 
 std::string ToString(TerminationType type);

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -103,12 +104,18 @@ TEST(CeresRefinementTest, WithoutTheHardFinishStaysNearTheTruth) {
   const auto engine = MakeEngine(SmallData());
   CeresRefinement::Options o;
   o.finish_on_hard = false;
-  const EstimateResult r = CeresRefinement(o).Estimate(JointProblem(engine), {});
-  // The smooth optimum at the final temperature is within a few temperatures of it.
+  const EstimationProblem problem = JointProblem(engine);
+  const EstimateResult r = CeresRefinement(o).Estimate(problem, {});
+  // The smooth optimum at the final temperature is within a few temperatures of it,
+  // and it is what comes back, though the hard likelihood there is below the box
+  // centre's (a few temperatures off the cone's cliff): without the hard finish the
+  // smooth optimum is what was asked for. The value reported is the hard one there.
   EXPECT_NEAR(r.params[0], kTruth[0], 2.0 * kConeRelativeTolerance * kTruth[0]);
   EXPECT_NEAR(r.params[1], kTruth[1], 2.0 * kConeRelativeTolerance * kTruth[1]);
   EXPECT_NEAR(r.params[2], kTruth[2], kDetectionTolerance);
   EXPECT_THAT(r.summary.message, ::testing::Not(HasSubstr("exact sweeps")));
+  EXPECT_EQ(r.log_likelihood, engine.Evaluate(r.params).log_likelihood);
+  EXPECT_THAT(r.summary.message, ::testing::Not(HasSubstr("no better than the start")));
 }
 
 TEST(CeresRefinementTest, IsDeterministic) {
@@ -129,6 +136,46 @@ TEST(CeresRefinementTest, RespectsTheEvaluationBudget) {
   const EstimateResult r = CeresRefinement().Estimate(JointProblem(engine), options);
   EXPECT_LE(r.summary.evaluations, 20) << r.summary.FullReport();
   EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
+}
+
+// One L-BFGS iteration per stage cannot reach the optimum from the box centre: the
+// summary says the iterations ran out, not that it converged.
+TEST(CeresRefinementTest, ReportsStagesThatRanOutOfIterations) {
+  const auto engine = MakeEngine(SmallData());
+  CeresRefinement::Options o;
+  o.max_iterations_per_stage = 1;
+  const EstimationProblem problem = JointProblem(engine);
+  const EstimateResult r = CeresRefinement(o).Estimate(problem, {});
+  const std::string report = r.summary.FullReport();
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxIterations) << report;
+  EXPECT_THAT(r.summary.message, HasSubstr("max_iterations_per_stage = 1")) << report;
+  EXPECT_THAT(r.summary.message, HasSubstr("NO_CONVERGENCE")) << report;
+  EXPECT_GE(r.log_likelihood, r.summary.initial_value) << report;
+}
+
+// Every log-likelihood non-finite: the hard objective alone, and a dataset whose
+// first action is ~1e163 noise standard deviations from anything the policy does, so
+// that the hard and the smoothed likelihood are -inf everywhere.
+TEST(CeresRefinementTest, ReportsFailureWhenEveryValueIsNonFinite) {
+  const auto engine = MakeEngine(TinyData());
+  EstimationProblem problem = JointProblem(engine);
+  problem.objective = [](const std::vector<double>&) {
+    return ObjectiveValue{-std::numeric_limits<double>::infinity(), 0.0};
+  };
+  const EstimateResult hard = CeresRefinement().Estimate(problem, {});
+  EXPECT_EQ(hard.summary.termination, TerminationType::kFailure) << hard.summary.FullReport();
+  EXPECT_THAT(hard.summary.message, HasSubstr("non-finite"));
+  EXPECT_GT(hard.summary.non_finite_evaluations, 0);
+
+  auto data = std::make_shared<Dataset>(*TinyData());
+  data->trajectories[0].states[1].position.x() += 1e160;
+  const auto bad = MakeEngine(data);
+  ASSERT_EQ(bad.Evaluate(BoxCentre()).log_likelihood, -std::numeric_limits<double>::infinity());
+  const EstimateResult r = CeresRefinement().Estimate(JointProblem(bad), {});
+  EXPECT_EQ(r.summary.termination, TerminationType::kFailure) << r.summary.FullReport();
+  EXPECT_THAT(r.summary.message, HasSubstr("every smoothed-likelihood evaluation was non-finite"));
+  EXPECT_GT(r.summary.non_finite_evaluations, 0);
+  EXPECT_EQ(r.summary.final_value, -std::numeric_limits<double>::infinity());
 }
 
 std::string WhyInvalid(const CeresRefinement::Options& o) {
