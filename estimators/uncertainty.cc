@@ -118,6 +118,7 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   std::vector<double> estimate = given_estimate;
   const double given_value = engine.Evaluate(estimate).log_likelihood;
   double best = given_value;
+  bool restarts_exhausted = false;
   for (int restart = 0;; ++restart) {
     // The full profiles follow the ridges themselves: no widening needed for them.
     u.intervals = ConditionalIntervals(engine, estimate, estimated, lower, upper,
@@ -141,9 +142,7 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
       if (profile.best_value() > better_value)
         better_value = profile.best_value(), better = profile.best_point();
     }
-    if (better_value <= best + options.improvement_tolerance ||
-        restart == options.max_restarts)
-      break;
+    if (better_value <= best + options.improvement_tolerance) break;
     // The profiles' point is a maximum along their parameter only: the exact sweeps
     // (with their diagonal probes) take it on to a maximum of all of them.
     const EstimateResult polished =
@@ -152,6 +151,13 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
       better = polished.params, better_value = polished.log_likelihood;
     estimate = better;
     best = better_value;
+    if (restart == options.max_restarts) {
+      // No restart left: the higher point is still the estimate (a lower one is never
+      // reported), but its intervals are those cut from the earlier, lower value:
+      // wider than its own, so conservative.
+      restarts_exhausted = true;
+      break;
+    }
   }
   if (best > given_value) {
     u.improved_estimate = estimate;
@@ -162,6 +168,10 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
                    "sweeps at each point)"
                  : "conditional profile likelihood (exact for thresholds, cone pairs followed "
                    "along their ridge), the other parameters at the estimate";
+  if (restarts_exhausted)
+    u.method += "; the last profiles met a higher point, reported as the estimate, after "
+                "max_restarts = " + std::to_string(options.max_restarts) +
+                " restarts: the intervals are cut from the lower value before it";
 
   const size_t k = estimated.size();
   u.correlation.assign(k, std::vector<double>(k, kNaN));

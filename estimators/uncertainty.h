@@ -38,7 +38,8 @@ struct UncertaintyOptions {
   bool full_profile = true;
   // A point the profiles meet counts as better than the estimate when it is higher by
   // more than this many nats; the intervals then restart from it, at most
-  // max_restarts times.
+  // max_restarts times. One met after the last restart is still reported as
+  // improved_estimate, with the intervals of the pass that met it.
   double improvement_tolerance = 1e-6;
   int max_restarts = 3;
 
@@ -54,8 +55,9 @@ struct Uncertainty {
   std::vector<double> standard_errors, sandwich_standard_errors;
   std::string method;
   // Non-empty when the profiles found a higher point than the estimate given (all
-  // parameters); the intervals and correlation are centred there. `improvement` is
-  // its gain in log-likelihood.
+  // parameters); the correlation is centred there, and so are the intervals unless
+  // max_restarts ran out (`method` then says so). `improvement` is its gain in
+  // log-likelihood.
   std::vector<double> improved_estimate;
   double improvement = 0.0;
   int profile_evaluations = 0;  // likelihood evaluations spent on full profiles

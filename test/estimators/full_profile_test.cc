@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "estimators/profile_estimator.h"
@@ -148,6 +149,30 @@ TEST(FullProfileTest, AnEstimateShortOfTheMaximumIsImprovedAndTheIntervalsAgree)
     EXPECT_NEAR(u.intervals[k].first, at_maximum.intervals[k].first, kSameEndFraction * width) << k;
     EXPECT_NEAR(u.intervals[k].second, at_maximum.intervals[k].second, kSameEndFraction * width)
         << k;
+  }
+}
+
+// With no restart allowed the higher point the profiles meet is still reported (a fit
+// must never be left at a point its own intervals showed to be beaten).
+TEST(FullProfileTest, AHigherPointIsReportedWithoutRestarts) {
+  const Uncertainty at_maximum =
+      EstimateUncertainty(Engine(), MaximumLikelihood(), kAll, kLower, kUpper, {});
+  std::vector<double> off = MaximumLikelihood();
+  off[2] += 1.5 * (at_maximum.intervals[2].second - at_maximum.intervals[2].first);
+  UncertaintyOptions options;
+  options.max_restarts = 0;
+  const Uncertainty u = EstimateUncertainty(Engine(), off, kAll, kLower, kUpper, options);
+  ASSERT_EQ(u.improved_estimate.size(), 3u);
+  const double at_off = Engine().Evaluate(off).log_likelihood;
+  const double at_improved = Engine().Evaluate(u.improved_estimate).log_likelihood;
+  EXPECT_GT(u.improvement, ProfileCut(0.95));
+  EXPECT_NEAR(at_improved - at_off, u.improvement, 1e-6);
+  EXPECT_GE(at_improved, Engine().Evaluate(MaximumLikelihood()).log_likelihood - 1e-6);
+  EXPECT_NE(u.method.find("max_restarts = 0"), std::string::npos) << u.method;
+  // The intervals, cut from the lower value, contain the higher point.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LE(u.intervals[k].first, u.improved_estimate[k]) << k;
+    EXPECT_GE(u.intervals[k].second, u.improved_estimate[k]) << k;
   }
 }
 
