@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "inference/random_stream.h"
+#include "models/atomic_output.h"
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/torch/heap_reuse.h"
@@ -178,6 +179,8 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   if (training.horizon != o.unet.horizon)
     throw std::invalid_argument("demonstrations have horizon " + std::to_string(training.horizon) +
                                 "; the network has " + std::to_string(o.unet.horizon));
+  // Its folder now, not at the first checkpoint, a validation interval of work later.
+  if (!o.checkpoint_path.empty()) CheckFileOutput(o.checkpoint_path, /*overwrite=*/true);
   torch::set_num_threads(o.threads > 0 ? o.threads
                                        : static_cast<int>(std::thread::hardware_concurrency()));
   if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change
@@ -276,8 +279,17 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     archive.write("optimizer", optimizer_archive);
     // Written beside, then renamed: an interruption leaves the previous checkpoint.
     const std::string tmp = o.checkpoint_path + ".tmp";
-    archive.save_to(tmp);
-    std::filesystem::rename(tmp, o.checkpoint_path);
+    try {
+      archive.save_to(tmp);
+    } catch (const c10::Error& e) {
+      throw std::runtime_error(o.checkpoint_path + ": cannot write the checkpoint: " +
+                               e.what_without_backtrace());
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, o.checkpoint_path, ec);
+    if (ec)
+      throw std::runtime_error(o.checkpoint_path + ": cannot write the checkpoint: " +
+                               ec.message());
   };
 
   net->train();

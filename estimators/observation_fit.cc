@@ -106,6 +106,7 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
         options.parameters.end())
       throw std::invalid_argument("start given for '" + name + "', which is not being estimated");
 
+  std::vector<size_t> bounded;  // estimated parameters whose bounds the user gave
   for (size_t i = 0; i < specs.size(); ++i) {
     const bool estimated =
         std::find(problem.estimated.begin(), problem.estimated.end(), static_cast<int>(i)) !=
@@ -130,6 +131,7 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
         throw std::invalid_argument(s.str());
       }
       problem.start.push_back(start);
+      if (b != options.bounds.end()) bounded.push_back(i);
     } else {
       const auto t = fit.truth.find(specs[i].name);
       if (t == fit.truth.end())
@@ -138,6 +140,32 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
       problem.lower.push_back(t->second);
       problem.upper.push_back(t->second);
       problem.start.push_back(t->second);
+    }
+  }
+
+  // The start and a user's bounds must lie where the model is defined: the estimator
+  // would otherwise fail at the first point it draws there, naming the point and not
+  // where it came from.
+  try {
+    model.observation->Bind(problem.start);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(
+        std::string("the start (the estimated parameters' starts, the others at the dataset's "
+                    "truth) is outside the model: ") +
+        e.what());
+  }
+  for (const size_t i : bounded) {
+    for (const double edge : {problem.lower[i], problem.upper[i]}) {
+      std::vector<double> p = problem.start;
+      p[i] = edge;
+      try {
+        model.observation->Bind(p);
+      } catch (const std::invalid_argument& e) {
+        std::ostringstream s;
+        s << "bounds for " << specs[i].name << " are [" << problem.lower[i] << ", "
+          << problem.upper[i] << "], outside the model: " << e.what();
+        throw std::invalid_argument(s.str());
+      }
     }
   }
 

@@ -21,18 +21,44 @@ std::string TemporarySibling(const std::string& path) {
   return path + ".tmp-" + std::to_string(::getpid());
 }
 
-}  // namespace
+// The temporary sibling and the rename need the folder the output goes in.
+void RequireParentFolder(const std::string& path) {
+  const fs::path parent = fs::path(path).parent_path();
+  if (parent.empty()) return;  // the working folder
+  std::error_code ec;
+  if (!fs::is_directory(parent, ec))
+    throw std::runtime_error(path + ": cannot write: the folder " + parent.string() +
+                             (fs::exists(parent, ec) ? " is not a folder" : " does not exist"));
+}
 
-void RefuseExistingOutput(const std::string& given, bool overwrite) {
-  const std::string path = Normalised(given);
+void RefuseExisting(const std::string& path, bool overwrite) {
   if (!overwrite && fs::exists(path))
     throw std::runtime_error(path + ": already exists; pass --force to replace it");
+}
+
+}  // namespace
+
+void CheckFileOutput(const std::string& given, bool overwrite) {
+  const std::string path = Normalised(given);
+  RequireParentFolder(path);
+  if (fs::is_directory(path))
+    throw std::runtime_error(path + ": is a folder; refusing to replace it with a file");
+  RefuseExisting(path, overwrite);
+}
+
+void CheckFolderOutput(const std::string& given, bool overwrite,
+                       const std::function<bool(const std::string&)>& may_replace) {
+  const std::string dir = Normalised(given);
+  RequireParentFolder(dir);
+  RefuseExisting(dir, overwrite);
+  if (fs::exists(dir) && !may_replace(dir))
+    throw std::runtime_error(dir + ": exists and is not a glimpse output; refusing to replace it");
 }
 
 void WriteFileAtomically(const std::string& given, const std::string& contents,
                          bool overwrite) {
   const std::string path = Normalised(given);
-  RefuseExistingOutput(path, overwrite);
+  CheckFileOutput(path, overwrite);
   const std::string tmp = TemporarySibling(path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -47,8 +73,9 @@ void WriteFileAtomically(const std::string& given, const std::string& contents,
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
+    const std::string why = ec.message();  // before the clean-up reuses ec
     fs::remove(tmp, ec);
-    throw std::runtime_error(path + ": cannot write: " + ec.message());
+    throw std::runtime_error(path + ": cannot write: " + why);
   }
 }
 
@@ -56,10 +83,8 @@ void WriteFolderAtomically(const std::string& given, bool overwrite,
                            const std::function<bool(const std::string&)>& may_replace,
                            const std::function<void(const std::string&)>& fill) {
   const std::string dir = Normalised(given);
-  RefuseExistingOutput(dir, overwrite);
+  CheckFolderOutput(dir, overwrite, may_replace);
   const bool exists = fs::exists(dir);
-  if (exists && !may_replace(dir))
-    throw std::runtime_error(dir + ": exists and is not a glimpse output; refusing to replace it");
   const std::string tmp = TemporarySibling(dir);
   std::error_code ec;
   fs::remove_all(tmp, ec);

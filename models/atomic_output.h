@@ -10,18 +10,25 @@
 
 namespace glimpse {
 
-// Throws std::runtime_error naming the path if it exists and !overwrite. Commands call
-// it before long work, so that a refusal to replace an output never comes after it.
-void RefuseExistingOutput(const std::string& path, bool overwrite);
+// What WriteFileAtomically would refuse, checked now: throws std::runtime_error naming
+// the path if the folder it goes in does not exist, if it names a folder, or if it
+// exists and !overwrite. Commands call it before long work, so that a refusal never
+// comes after the work.
+void CheckFileOutput(const std::string& path, bool overwrite);
 
-// Writes `contents` to `path` atomically. Throws std::runtime_error naming the path if
-// it exists and !overwrite, or on any I/O failure.
+// The same for WriteFolderAtomically: the folder it goes in must exist, and an existing
+// `dir` is replaced only when overwrite is set and may_replace(dir) says it is ours.
+void CheckFolderOutput(const std::string& dir, bool overwrite,
+                       const std::function<bool(const std::string&)>& may_replace);
+
+// Writes `contents` to `path` atomically, after CheckFileOutput. Throws
+// std::runtime_error naming the path on any I/O failure.
 void WriteFileAtomically(const std::string& path, const std::string& contents,
                          bool overwrite);
 
 // Calls fill(tmp_dir) on a fresh temporary folder beside `dir`, then renames it to
-// `dir`. If `dir` exists it is replaced only when overwrite is set and
-// may_replace(dir) says it is ours. On any exception the temporary folder is removed.
+// `dir`, after CheckFolderOutput. On any exception the temporary folder is removed and
+// an existing `dir` is left as it was.
 void WriteFolderAtomically(const std::string& dir, bool overwrite,
                            const std::function<bool(const std::string&)>& may_replace,
                            const std::function<void(const std::string&)>& fill);

@@ -121,12 +121,15 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   const auto bounds = meta.Numbers("world.bounds", 4);
   const auto start = meta.Numbers("world.start", 4);
   const auto goal = meta.Numbers("world.goal", 2);
+  if (!(bounds[0] < bounds[2] && bounds[1] < bounds[3]))
+    meta.Fail("world.bounds", "must be [min_x, min_y, max_x, max_y] with min < max");
   world_template->bounds = Box{Vec2(bounds[0], bounds[1]), Vec2(bounds[2], bounds[3])};
   world_template->start.position = Vec2(start[0], start[1]);
   world_template->start.phi = start[2];
   world_template->start.psi = start[3];
   world_template->goal = Vec2(goal[0], goal[1]);
   world_template->goal_tolerance = meta.Number("world.goal_tolerance");
+  if (!(world_template->goal_tolerance >= 0.0)) meta.Fail("world.goal_tolerance", "must be >= 0");
   const double n = meta.Number("trajectories");
   if (!(n >= 1.0) || n != std::floor(n)) meta.Fail("trajectories", "must be a positive integer");
   *count = static_cast<size_t>(n);
@@ -271,8 +274,28 @@ std::string DescribeDatasetFiles(const std::string& dir) {
   return files.dump();
 }
 
+namespace {
+bool IsDatasetFolder(const std::string& dir) { return fs::exists(dir + "/meta.json"); }
+}  // namespace
+
+void CheckDatasetOutput(const std::string& dir, bool overwrite) {
+  CheckFolderOutput(dir, overwrite, IsDatasetFolder);
+}
+
 void WriteDataset(const Dataset& data, const std::string& dir, bool overwrite) {
   if (data.trajectories.empty()) throw std::invalid_argument("WriteDataset: no trajectories");
+  // A simulation driven by absurd noise (sigma 1e300) overflows; say so rather than write
+  // a folder that ReadDataset refuses.
+  for (size_t t = 0; t < data.trajectories.size(); ++t) {
+    const Trajectory& traj = data.trajectories[t];
+    for (size_t k = 0; k < traj.states.size(); ++k) {
+      const AgentState& s = traj.states[k];
+      if (!(std::isfinite(s.position.x()) && std::isfinite(s.position.y()) &&
+            std::isfinite(s.phi) && std::isfinite(s.psi)))
+        throw DatasetError(dir + ": trajectory " + std::to_string(t) + " step " +
+                           std::to_string(k) + " has a non-finite state; not written");
+    }
+  }
   const World& w = data.trajectories.front().world;
   json meta = {
       {"format", "glimpse-dataset"},
@@ -323,7 +346,7 @@ void WriteDataset(const Dataset& data, const std::string& dir, bool overwrite) {
     }
   }
   WriteFolderAtomically(
-      dir, overwrite, [](const std::string& d) { return fs::exists(d + "/meta.json"); },
+      dir, overwrite, IsDatasetFolder,
       [&](const std::string& tmp) {
         WriteText(tmp + "/meta.json", meta.dump(2) + "\n");
         WriteText(tmp + "/trajectories.csv", states);

@@ -35,7 +35,15 @@ class DatasetError : public std::runtime_error {
 
 Dataset ReadDataset(const std::string& dir);
 
+// Writes the folder atomically; an existing folder is replaced only with overwrite and
+// only if it is a dataset (holds meta.json). Refuses, before writing anything, a
+// dataset with a non-finite state or obstacle (ReadDataset would refuse it).
 void WriteDataset(const Dataset& dataset, const std::string& dir, bool overwrite = false);
+
+// What WriteDataset would refuse about the place, checked before the work that makes the
+// dataset: a missing parent folder, an existing `dir` without overwrite, an existing
+// folder that is not a dataset. Throws std::runtime_error naming the folder.
+void CheckDatasetOutput(const std::string& dir, bool overwrite);
 
 // What a dataset folder holds, wherever it lies: a JSON object giving each of its files
 // (tracks.csv only where it exists) its size and CRC-32, without parsing them. For

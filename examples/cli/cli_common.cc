@@ -193,12 +193,44 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
   return params;
 }
 
-void RequireDynamics(const Dataset& data, const AgentModel& model, const std::string& dir) {
+void RequireThreads(int threads) {
+  if (threads < 0)
+    throw std::invalid_argument("--threads = " + std::to_string(threads) +
+                                "; must be >= 0 (0: every core)");
+}
+
+void RequireModelParameters(const AgentModel& model, const std::vector<double>& params,
+                            const std::string& where) {
+  try {
+    model.observation->Bind(params);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(where + ": " + e.what());
+  }
+}
+
+void RequireDataOfModel(const Dataset& data, const AgentModel& model, const std::string& dir) {
+  const std::string meta = dir + "/meta.json";
   const std::string expected = model.dynamics->name();
   if (data.info.dynamics != expected)
-    throw std::invalid_argument(dir + "/meta.json: field 'dynamics' is '" + data.info.dynamics +
+    throw std::invalid_argument(meta + ": field 'dynamics' is '" + data.info.dynamics +
                                 "'; the likelihood recovers actions through '" + expected +
                                 "' dynamics and cannot score it");
+  const std::string space = model.observation->space().name();
+  if (data.info.observation_space != space)
+    throw std::invalid_argument(meta + ": field 'observation_space' is '" +
+                                data.info.observation_space + "'; this command's model sees with '" +
+                                space + "'");
+  const std::string policy = model.policy->name();
+  if (data.info.policy != policy)
+    throw std::invalid_argument(meta + ": field 'policy' is '" + data.info.policy +
+                                "'; this command's model acts with '" + policy + "'");
+  std::vector<double> truth;
+  for (const ParameterSpec& s : model.observation->parameters()) {
+    const auto t = data.info.truth.find(s.name);
+    if (t == data.info.truth.end()) return;  // partial truths are checked where they are used
+    truth.push_back(t->second);
+  }
+  RequireModelParameters(model, truth, meta + ": field 'truth'");
 }
 
 }  // namespace glimpse::cli

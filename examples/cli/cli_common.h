@@ -28,6 +28,9 @@ std::vector<std::string> SplitList(const std::string& list);
 std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& list);
 std::map<std::string, double> ParseValues(const std::string& list);
 
+// Refuses a negative --threads (0 means every core), naming the flag.
+void RequireThreads(int threads);
+
 // Progress on stderr, overwritten in place when stderr is a terminal.
 void Progress(const std::string& what, size_t done, size_t total);
 void ProgressDone();
@@ -42,9 +45,16 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
                                                const std::vector<std::string>& names,
                                                const std::map<std::string, double>& truth);
 
-// Throws naming DIR/meta.json's field 'dynamics' unless the dataset moved with the
-// model's dynamics. The engine refuses such data too (BuildStepCache), but without the
-// file's name and only after the estimator was set up: this fails first and says where.
-void RequireDynamics(const Dataset& data, const AgentModel& model, const std::string& dir);
+// Throws naming DIR/meta.json and the field unless the dataset was made by `model`'s
+// kind of agent (its dynamics, observation space and policy: the likelihood and the
+// regeneration score data only against those) and its truth, where the truth holds
+// every parameter, is a point the model is defined at. The engine refuses other
+// dynamics too (BuildStepCache), but without the file's name and only after the
+// estimator was set up: this fails first and says where.
+void RequireDataOfModel(const Dataset& data, const AgentModel& model, const std::string& dir);
+
+// Throws naming `where` unless `params` is a point `model` is defined at (its Bind).
+void RequireModelParameters(const AgentModel& model, const std::vector<double>& params,
+                            const std::string& where);
 
 }  // namespace glimpse::cli

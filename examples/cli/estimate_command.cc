@@ -40,13 +40,21 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_flag("--force", args->force, "replace an existing --out file");
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
   cmd->callback([args]() {
-    if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
+    if (!args->out.empty()) CheckFileOutput(args->out, args->force);
+    RequireThreads(args->threads);
     auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
     const AgentModel model = PaperAgentModel();
-    RequireDynamics(*data, model, args->data);
+    RequireDataOfModel(*data, model, args->data);
     FitOptions options;
     options.estimator = args->estimator;
     options.parameters = SplitList(args->params);
+    for (const ParameterSpec& s : model.observation->parameters())
+      if (std::find(options.parameters.begin(), options.parameters.end(), s.name) ==
+              options.parameters.end() &&
+          !data->info.truth.count(s.name))
+        throw std::invalid_argument(args->data + "/meta.json: field 'truth." + s.name +
+                                    "' is missing, and " + s.name +
+                                    " is not in --params: estimate it too");
     options.bounds = ParseBounds(args->bounds);
     options.start = ParseValues(args->start);
     options.estimator_options.seed = args->seed;

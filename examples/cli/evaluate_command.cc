@@ -26,12 +26,16 @@ void AddEvaluateCommand(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "threads (default: all)");
   cmd->add_flag("--json", args->json, "print one JSON object");
   cmd->callback([args]() {
+    RequireThreads(args->threads);
     const Dataset data = ReadDataset(args->data);
     const AgentModel model = PaperAgentModel();
+    RequireDataOfModel(data, model, args->data);
     std::vector<std::string> names;
     for (const auto& s : model.observation->parameters()) names.push_back(s.name);
     const std::vector<double> params =
         ParametersFromEstimateFile(args->estimate, names, data.info.truth);
+    RequireModelParameters(model, params,
+                           args->estimate + ": field 'estimate' (with the dataset's truth)");
     EvaluationOptions options;
     options.seed = args->seed;
     options.threads = args->threads;

@@ -24,7 +24,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help: the help text, exit 0
+    // One line, as every other error: CLI11's own exit() adds a second.
+    std::fprintf(stderr, "glimpse: error: %s (see --help)\n", e.what());
+    return e.get_exit_code();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "glimpse: error: %s\n", e.what());
     return 1;

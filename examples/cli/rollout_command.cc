@@ -75,7 +75,10 @@ void AddRolloutCommand(CLI::App& app) {
                                   "; must be >= 1");
     if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
-    if (args->executed < 0) throw std::invalid_argument("--executed-actions must be >= 1");
+    if (args->executed < 0)
+      throw std::invalid_argument("--executed-actions = " + std::to_string(args->executed) +
+                                  "; must be >= 1 (or 0: the model's)");
+    RequireThreads(args->threads);
     if (args->batch < 1)
       throw std::invalid_argument("--batch = " + std::to_string(args->batch) + "; must be >= 1");
     // A dataset's trajectory i draws its detections as trajectory i, so a folder of
@@ -84,7 +87,7 @@ void AddRolloutCommand(CLI::App& app) {
       throw std::invalid_argument("--out writes layouts from 0: drop --first-layout " +
                                   std::to_string(args->first_layout) + " or --out");
     // Fail before the work, not after it.
-    if (!args->out.empty()) RefuseExistingOutput(args->out, args->force);
+    if (!args->out.empty()) CheckDatasetOutput(args->out, args->force);
     if (args->samples < 1)
       throw std::invalid_argument("--samples = " + std::to_string(args->samples) +
                                   "; must be >= 1");

@@ -1,10 +1,11 @@
 // glimpse simulate: writes a dataset folder (models/dataset_io.h).
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <utility>
 
 #include "examples/cli/cli_common.h"
 #include "inference/simulator.h"
-#include "models/atomic_output.h"
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
@@ -48,10 +49,17 @@ void AddSimulateCommand(CLI::App& app) {
                                   "; must be >= 1");
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
-    if (args->sigma_v < 0 || args->sigma_omega < 0 || !(args->lapse >= 0 && args->lapse < 1))
-      throw std::invalid_argument("noise: sigmas must be >= 0 and lapse in [0, 1)");
+    for (const auto& [flag, sigma] : {std::pair{"--sigma-v", args->sigma_v},
+                                      std::pair{"--sigma-omega", args->sigma_omega}})
+      if (!(std::isfinite(sigma) && sigma >= 0))
+        throw std::invalid_argument(std::string(flag) + " = " + std::to_string(sigma) +
+                                    "; must be finite and >= 0");
+    if (!(args->lapse >= 0 && args->lapse < 1))
+      throw std::invalid_argument("--lapse = " + std::to_string(args->lapse) +
+                                  "; must be in [0, 1)");
+    RequireThreads(args->threads);
     // Fail before the work, not after it.
-    RefuseExistingOutput(args->out, args->force);
+    CheckDatasetOutput(args->out, args->force);
     SimulationOptions options;
     options.seed = args->seed;
     options.threads = args->threads;

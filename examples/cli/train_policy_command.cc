@@ -1,10 +1,12 @@
 // glimpse train-policy: behaviour cloning of a diffusion policy on a dataset folder
 // (estimators/diffusion_policy_trainer.h), written as one model file.
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <system_error>
 
 #include "estimators/diffusion_policy_trainer.h"
 #include "examples/cli/cli_common.h"
@@ -77,11 +79,12 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->callback([args]() {
     const std::string checkpoint = args->checkpoint.empty() ? args->out + ".ckpt" : args->checkpoint;
     // Refuse before the work, not after it.
-    RefuseExistingOutput(args->out, args->force);
+    CheckFileOutput(args->out, args->force);
     if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
+    CheckFileOutput(checkpoint, /*overwrite=*/true);  // its folder, and not a folder itself
     // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
     const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
     UseTrainingKernels(cap);
@@ -100,7 +103,15 @@ void AddTrainPolicyCommand(CLI::App& app) {
     o.unet.horizon = args->horizon;
     o.unet.kernel_size = args->kernel;
     o.unet.down_dims.clear();
-    for (const std::string& d : SplitList(args->down_dims)) o.unet.down_dims.push_back(std::stoi(d));
+    for (const std::string& d : SplitList(args->down_dims)) {
+      int width = 0;
+      const auto [end, ec] = std::from_chars(d.data(), d.data() + d.size(), width);
+      if (ec != std::errc() || end != d.data() + d.size())
+        throw std::invalid_argument(
+            "train-policy: --down-dims '" + args->down_dims + "': '" + d + "' is " +
+            (ec == std::errc::result_out_of_range ? "out of range" : "not an integer"));
+      o.unet.down_dims.push_back(width);
+    }
     o.unet.cond_dim = o.observation.cond_dim();
     if (!ParseUnetConditioning(args->conditioning, &o.unet.conditioning))
       throw std::invalid_argument("train-policy: --conditioning '" + args->conditioning +

@@ -2,6 +2,7 @@
 // rollout, on a tiny network: good input, and bad input giving a one-line error, a
 // non-zero exit and no output.
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "inference/frechet_distance.h"
 #include "inference/policy_rollout.h"
@@ -377,7 +378,23 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
   ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
                              model.string() + " --steps 0"),
                      "steps = 0; must be >= 1");
+  for (const auto& [dims, why] : {std::pair{"16,abc", "'abc' is not an integer"},
+                                  std::pair{"16x,32", "'16x' is not an integer"},
+                                  std::pair{"99999999999", "'99999999999' is out of range"}})
+    ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                               model.string() + " --down-dims " + dims),
+                       std::string("--down-dims '") + dims + "': " + why);
   EXPECT_FALSE(fs::exists(model));
+  // The model and the checkpoint go where they can be written, or nothing is trained:
+  // the refusal comes before the data is read (nodata is not named).
+  const fs::path missing = dir_ / "no_such_folder";
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             (missing / "m.gdp").string()),
+                     missing.string() + " does not exist");
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --checkpoint " + (missing / "c.ckpt").string()),
+                     missing.string() + " does not exist");
+  EXPECT_FALSE(fs::exists(missing));
 }
 
 // train-policy caps LibTorch's kernels at AVX2 by default, so that AVX-512 machines

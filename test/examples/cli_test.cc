@@ -127,7 +127,91 @@ TEST_F(CliTest, EstimateRejectsBadBoundsStartsAndMissingTruth) {
   meta["truth"].erase("p_obs");
   const auto no_truth = Corrupted("no_truth", "meta.json", meta.dump());
   ExpectOneLineError(Glimpse("estimate --data " + no_truth.string() + " --params r_obs,theta_obs"),
-                     "no truth for p_obs");
+                     "no_truth/meta.json: field 'truth.p_obs' is missing");
+  // Bounds where the model is not defined fail before the estimator draws a point there.
+  ExpectOneLineError(Glimpse("estimate" + data + " --estimator profile --bounds r_obs=-10:90"),
+                     "bounds for r_obs are [-10, 90], outside the model: r_obs = -10");
+  ExpectOneLineError(Glimpse("estimate" + data + " --params p_obs --bounds p_obs=0.5:1.5"),
+                     "bounds for p_obs are [0.5, 1.5], outside the model");
+}
+
+TEST_F(CliTest, EstimateAndEvaluateRefuseDataOfAnotherModelNamingTheField) {
+  const auto meta = nlohmann::json::parse(Slurp(Data() / "meta.json"));
+  const fs::path estimate = dir_ / "truth_estimate.json";
+  std::ofstream(estimate) << R"({"estimate": {"r_obs": 50}})";
+  const struct {
+    const char* name;
+    const char* field;
+    nlohmann::json value;
+    const char* needle;
+  } cases[] = {
+      {"sphere", "observation_space", "sphere", "field 'observation_space' is 'sphere'"},
+      {"learned", "policy", "diffusion", "field 'policy' is 'diffusion'"},
+      {"p_over_1", "truth", {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.7}},
+       "field 'truth': p_obs = 1.7"},
+  };
+  for (const auto& c : cases) {
+    auto edited = meta;
+    edited[c.field] = c.value;
+    const fs::path data = Corrupted(c.name, "meta.json", edited.dump());
+    const std::string where = data.string() + "/meta.json: ";
+    ExpectOneLineError(Glimpse("estimate --data " + data.string()), where + c.needle);
+    ExpectOneLineError(
+        Glimpse("evaluate --data " + data.string() + " --estimate " + estimate.string()),
+        where + c.needle);
+  }
+}
+
+TEST_F(CliTest, EvaluateNamesTheEstimateFileForAValueOutsideTheModel) {
+  const fs::path negative = dir_ / "negative_estimate.json";
+  std::ofstream(negative) << R"({"estimate": {"r_obs": -5}})";
+  ExpectOneLineError(
+      Glimpse("evaluate --data " + Data().string() + " --estimate " + negative.string()),
+      negative.string() + ": field 'estimate' (with the dataset's truth): r_obs = -5");
+}
+
+TEST_F(CliTest, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {
+  // One line each: no progress line came before the refusal, so no work was done.
+  const fs::path missing = dir_ / "no_such_folder";
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --out " +
+                             (missing / "ds").string()),
+                     missing.string() + " does not exist");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --out " +
+                             (missing / "fit.json").string()),
+                     missing.string() + " does not exist");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --force --out " +
+                             Data().string()),
+                     "is a folder; refusing to replace it");
+  EXPECT_FALSE(fs::exists(missing));
+  // A folder of the user's own is never replaced, and --force is refused before the
+  // simulation, not after it.
+  const fs::path user = dir_ / "users_folder";
+  fs::create_directories(user);
+  std::ofstream(user / "notes.txt") << "mine";
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --force --out " +
+                             user.string()),
+                     "is not a glimpse output");
+  // rollout refuses it before it reads the model (there is none here).
+  ExpectOneLineError(Glimpse("rollout --model " + (dir_ / "no_model.gdp").string() +
+                             " --trajectories 1 --force --out " + user.string()),
+                     "is not a glimpse output");
+  EXPECT_EQ(Slurp(user / "notes.txt"), "mine");
+}
+
+TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {
+  const std::string out = " --out " + (dir_ / "never_noise").string();
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-v nan" + out),
+                     "--sigma-v = nan; must be finite and >= 0");
+  ExpectOneLineError(
+      Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-omega inf" + out),
+      "--sigma-omega = inf");
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --threads -2" + out),
+                     "--threads = -2; must be >= 0");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --threads -1"),
+                     "--threads = -1");
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories abc" + out),
+                     "--trajectories");
+  EXPECT_FALSE(fs::exists(dir_ / "never_noise"));
 }
 
 TEST_F(CliTest, EstimateReportsIntervalsAndCorrelation) {

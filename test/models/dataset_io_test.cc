@@ -8,9 +8,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "test/inference/small_paper_dataset.h"
@@ -244,6 +247,64 @@ TEST_F(DatasetIoTest, UnknownObstacleMotionIsNamedWithTheChoices) {
   EXPECT_THAT(error, HasSubstr("obstacles.csv:2:"));
   EXPECT_THAT(error, HasSubstr("field 'motion'"));
   EXPECT_THAT(error, HasSubstr("'spinning'; expected static, constant_velocity or replayed"));
+}
+
+// meta.json of the folder, edited by `change`.
+void EditMeta(const std::string& dir, const std::function<void(nlohmann::json&)>& change) {
+  nlohmann::json meta = nlohmann::json::parse(ReadFile(dir + "/meta.json"));
+  change(meta);
+  WriteFile(dir + "/meta.json", meta.dump(2));
+}
+
+TEST_F(DatasetIoTest, NegativeGoalToleranceIsRejected) {
+  WriteDataset(SmallDataset(), dir_);
+  EditMeta(dir_, [](nlohmann::json& m) { m["world"]["goal_tolerance"] = -1.0; });
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("meta.json"));
+  EXPECT_THAT(error, HasSubstr("world.goal_tolerance"));
+  EXPECT_THAT(error, HasSubstr(">= 0"));
+}
+
+TEST_F(DatasetIoTest, InvertedWorldBoundsAreRejected) {
+  WriteDataset(SmallDataset(), dir_);
+  EditMeta(dir_, [](nlohmann::json& m) {
+    auto& b = m["world"]["bounds"];
+    std::swap(b[0], b[2]);  // min_x > max_x
+  });
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("world.bounds"));
+  EXPECT_THAT(error, HasSubstr("min < max"));
+}
+
+TEST_F(DatasetIoTest, ANonFiniteStateIsNotWritten) {
+  Dataset d = SmallDataset();
+  d.trajectories[1].states[2].position.y() = std::numeric_limits<double>::infinity();
+  try {
+    WriteDataset(d, dir_);
+    FAIL() << "WriteDataset wrote an infinite state";
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr(dir_ + ": trajectory 1 step 2"));
+    EXPECT_THAT(std::string(e.what()), HasSubstr("non-finite"));
+  }
+  EXPECT_FALSE(fs::exists(dir_));
+  EXPECT_THAT(Leftovers(), ::testing::IsEmpty());
+}
+
+TEST_F(DatasetIoTest, CheckDatasetOutputRefusesWhatWriteDatasetWould) {
+  EXPECT_NO_THROW(CheckDatasetOutput(dir_, false));  // does not exist yet
+  WriteDataset(SmallDataset(), dir_);
+  EXPECT_THROW(CheckDatasetOutput(dir_, false), std::runtime_error);
+  EXPECT_NO_THROW(CheckDatasetOutput(dir_, true));  // a dataset: ours to replace
+  const std::string user = dir_ + "_user";
+  fs::create_directories(user);
+  try {
+    CheckDatasetOutput(user, true);
+    FAIL() << "a folder without meta.json would be replaced";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("is not a glimpse output"));
+  }
+  fs::remove_all(user);
+  EXPECT_THROW(CheckDatasetOutput(dir_ + "_missing/ds", false), std::runtime_error);
 }
 
 TEST_F(DatasetIoTest, TruncatedFileIsReported) {

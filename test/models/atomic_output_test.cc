@@ -1,0 +1,97 @@
+// The checks that let a command refuse an output before its work rather than after it:
+// each refusal WriteFileAtomically / WriteFolderAtomically would make, made up front.
+#include "models/atomic_output.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+namespace glimpse {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+class AtomicOutputTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = (fs::temp_directory_path() / ("glimpse_atomic_" + std::to_string(::getpid()))).string();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static std::string Error(const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  static bool Never(const std::string&) { return false; }
+  static bool Always(const std::string&) { return true; }
+
+  std::string dir_;
+};
+
+TEST_F(AtomicOutputTest, AFileInAMissingFolderIsRefusedNamingTheFolder) {
+  const std::string path = dir_ + "/missing/fit.json";
+  const std::string error = Error([&] { CheckFileOutput(path, true); });
+  EXPECT_THAT(error, HasSubstr(path));
+  EXPECT_THAT(error, HasSubstr(dir_ + "/missing does not exist"));
+  // The write itself refuses the same way, and leaves nothing behind.
+  EXPECT_EQ(Error([&] { WriteFileAtomically(path, "{}", true); }), error);
+  EXPECT_FALSE(fs::exists(dir_ + "/missing"));
+}
+
+TEST_F(AtomicOutputTest, AFileWhoseFolderIsAFileIsRefused) {
+  std::ofstream(dir_ + "/plain") << "x";
+  EXPECT_THAT(Error([&] { CheckFileOutput(dir_ + "/plain/fit.json", true); }),
+              HasSubstr(dir_ + "/plain is not a folder"));
+}
+
+TEST_F(AtomicOutputTest, AFileNeverReplacesAFolderEvenWithOverwrite) {
+  fs::create_directories(dir_ + "/data");
+  std::ofstream(dir_ + "/data/mine.csv") << "kept";
+  EXPECT_THAT(Error([&] { CheckFileOutput(dir_ + "/data", true); }),
+              HasSubstr("is a folder; refusing to replace it"));
+  EXPECT_THAT(Error([&] { WriteFileAtomically(dir_ + "/data", "{}", true); }),
+              HasSubstr("is a folder"));
+  EXPECT_TRUE(fs::exists(dir_ + "/data/mine.csv"));
+}
+
+TEST_F(AtomicOutputTest, AnExistingFileNeedsOverwrite) {
+  std::ofstream(dir_ + "/fit.json") << "old";
+  EXPECT_THAT(Error([&] { CheckFileOutput(dir_ + "/fit.json", false); }),
+              HasSubstr("already exists; pass --force"));
+  EXPECT_EQ(Error([&] { CheckFileOutput(dir_ + "/fit.json", true); }), "");
+  EXPECT_EQ(Error([&] { CheckFileOutput(dir_ + "/new.json", false); }), "");
+  EXPECT_EQ(Error([] { CheckFileOutput("relative_in_the_working_folder.json", false); }), "");
+}
+
+TEST_F(AtomicOutputTest, AFolderThatIsNotOursIsRefusedBeforeAnyWork) {
+  fs::create_directories(dir_ + "/user");
+  EXPECT_THAT(Error([&] { CheckFolderOutput(dir_ + "/user", true, Never); }),
+              HasSubstr("is not a glimpse output"));
+  EXPECT_THAT(Error([&] { CheckFolderOutput(dir_ + "/user", false, Always); }),
+              HasSubstr("already exists"));
+  EXPECT_EQ(Error([&] { CheckFolderOutput(dir_ + "/user", true, Always); }), "");
+  EXPECT_THAT(Error([&] { CheckFolderOutput(dir_ + "/no/out", true, Always); }),
+              HasSubstr(dir_ + "/no does not exist"));
+  bool filled = false;
+  EXPECT_THAT(Error([&] {
+                WriteFolderAtomically(dir_ + "/user", true, Never,
+                                      [&](const std::string&) { filled = true; });
+              }),
+              HasSubstr("is not a glimpse output"));
+  EXPECT_FALSE(filled);
+}
+
+}  // namespace
+}  // namespace glimpse
