@@ -6,17 +6,17 @@
 //
 //   build/examples/compare_estimators [trajectories]
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 
 #include "estimators/observation_fit.h"
+#include "examples/example_arguments.h"
 #include "inference/simulator.h"
 
 int main(int argc, char** argv) {
   using namespace glimpse;
   // Step 1: the data.
   Scenario scenario = MakeScenario("paper-obs-1");
-  scenario.trajectories = argc > 1 ? std::atoi(argv[1]) : 100;
+  scenario.trajectories = examples::TrajectoriesArgument(argc, argv, 100);
   SimulationOptions sim;
   sim.seed = 3;
   auto data =

@@ -15,10 +15,10 @@
 //   build/examples/custom_observation_model [trajectories]
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 
 #include "estimators/observation_fit.h"
+#include "examples/example_arguments.h"
 #include "inference/simulator.h"
 #include "models/attractor_repulsor_policy.h"
 #include "models/cone_observation_space.h"
@@ -74,7 +74,7 @@ class FadingCone final : public glimpse::ObservationSpace {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int trajectories = argc > 1 ? std::atoi(argv[1]) : 100;
+  const int trajectories = glimpse::examples::TrajectoriesArgument(argc, argv, 100);
 
   // Step 1, continued: a sampling check of the promises (a conservative MayIntersect,
   // weights in [0, 1], ...). A broken one would silently bias the likelihood.
