@@ -173,43 +173,64 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
                 "max_restarts = " + std::to_string(options.max_restarts) +
                 " restarts: the intervals are cut from the lower value before it";
 
-  const size_t k = estimated.size();
-  u.correlation.assign(k, std::vector<double>(k, kNaN));
-  u.standard_errors.assign(k, kNaN);
-  u.sandwich_standard_errors.assign(k, kNaN);
+  const size_t all = estimated.size();
+  u.correlation.assign(all, std::vector<double>(all, kNaN));
+  u.standard_errors.assign(all, kNaN);
+  u.sandwich_standard_errors.assign(all, kNaN);
+  // A parameter estimated on a bound of its box (p_obs = 1 from data without a missed
+  // detection) is not at a maximum there: the likelihood still rises through the bound,
+  // so the curvature says nothing and its gradient swamps the others' block. The
+  // Hessian is taken over the others; its profile interval is what it has.
+  std::vector<size_t> free;  // indices into `estimated`
+  std::string on_bound;
+  for (size_t a = 0; a < all; ++a) {
+    const int j = estimated[a];
+    if (estimate[j] <= lower[j] || estimate[j] >= upper[j])
+      on_bound += (on_bound.empty() ? "" : ", ") + engine.model().observation->parameters()[j].name;
+    else
+      free.push_back(a);
+  }
+  const size_t k = free.size();
+  if (k == 0) {
+    u.method += "; no Hessian: every estimated parameter is on a bound of its box";
+    return u;
+  }
   try {
     const SmoothedLikelihood smooth(engine);
     Eigen::MatrixXd H(k, k);
     for (size_t b = 0; b < k; ++b) {
-      const int j = estimated[b];
+      const int j = estimated[free[b]];
       const double h = 1e-4 * (upper[j] - lower[j]);
       std::vector<double> plus = estimate, minus = estimate;
       plus[j] = std::min(estimate[j] + h, upper[j]);
       minus[j] = std::max(estimate[j] - h, lower[j]);
       const auto gp = smooth.Evaluate(plus, options.temperature).gradient;
       const auto gm = smooth.Evaluate(minus, options.temperature).gradient;
-      for (size_t a = 0; a < k; ++a) H(a, b) = (gp[estimated[a]] - gm[estimated[a]]) / (plus[j] - minus[j]);
+      for (size_t a = 0; a < k; ++a)
+        H(a, b) = (gp[estimated[free[a]]] - gm[estimated[free[a]]]) / (plus[j] - minus[j]);
     }
     H = 0.5 * (H + H.transpose()).eval();
     const Eigen::MatrixXd cov = (-H).inverse();
     for (size_t a = 0; a < k; ++a)
       for (size_t b = 0; b < k; ++b)
-        u.correlation[a][b] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+        u.correlation[free[a]][free[b]] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
     // Sandwich: H^-1 B H^-1, B the outer products of the per-trajectory scores.
     const SmoothedValue at = smooth.Evaluate(estimate, options.temperature, true);
     Eigen::MatrixXd B = Eigen::MatrixXd::Zero(k, k);
     for (const std::vector<double>& g : at.per_trajectory) {
       Eigen::VectorXd sc(k);
-      for (size_t a = 0; a < k; ++a) sc(a) = g[estimated[a]];
+      for (size_t a = 0; a < k; ++a) sc(a) = g[estimated[free[a]]];
       B += sc * sc.transpose();
     }
     const Eigen::MatrixXd sandwich = cov * B * cov;
     for (size_t a = 0; a < k; ++a) {
-      u.standard_errors[a] = std::sqrt(cov(a, a));
-      u.sandwich_standard_errors[a] = std::sqrt(sandwich(a, a));
+      u.standard_errors[free[a]] = std::sqrt(cov(a, a));
+      u.sandwich_standard_errors[free[a]] = std::sqrt(sandwich(a, a));
     }
     u.method += "; correlation from the smoothed Hessian at temperature " +
                 std::to_string(options.temperature);
+    if (!on_bound.empty())
+      u.method += ", without " + on_bound + " (estimated on a bound of its box)";
   } catch (const std::invalid_argument&) {
     u.method += "; no correlation (the observation space has no smooth form)";
   }

@@ -51,7 +51,8 @@ struct Uncertainty {
   std::vector<std::vector<double>> correlation;      // NaN where unavailable
   // Standard errors of the smoothed likelihood's maximiser: from (-H)^-1, and the
   // sandwich H^-1 (sum_tau s s^T) H^-1 with s the per-trajectory scores (robust to a
-  // misspecified noise model). NaN where unavailable.
+  // misspecified noise model). NaN where unavailable, and for a parameter estimated
+  // on a bound of its box (p_obs = 1): H is taken over the others (`method` names it).
   std::vector<double> standard_errors, sandwich_standard_errors;
   std::string method;
   // Non-empty when the profiles found a higher point than the estimate given (all

@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -32,6 +33,41 @@ TEST(UncertaintyTest, RejectsBadOptions) {
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_THAT(why, ::testing::HasSubstr("level"));
+}
+
+// At p_obs = 1 (data in which nothing inside the cone was missed) p_obs is estimated
+// on its bound, where the likelihood still rises: it gets no Hessian standard error,
+// and the others' are those of the same fit with p_obs held at 1, the independent
+// check (before, its gradient through the bound made every one of them NaN).
+TEST(UncertaintyTest, AParameterOnItsBoundIsLeftOutOfTheHessian) {
+  const AgentModel model = PaperAgentModel();
+  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 1.0,
+                                                .trajectories = 4, .max_steps = 1500, .seed = 2});
+  const std::vector<double> lower = {20.0, 0.25, 0.3}, upper = {90.0, 1.0, 1.0};
+  LikelihoodOptions likelihood;
+  likelihood.threads = 1;
+  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+  FitOptions options;
+  options.estimator = "profile";
+  options.parameters = {"r_obs", "theta_obs", "p_obs"};
+  options.bounds = {{"r_obs", {lower[0], upper[0]}},
+                    {"theta_obs", {lower[1], upper[1]}},
+                    {"p_obs", {lower[2], upper[2]}}};
+  options.likelihood = likelihood;
+  const FitResult fit = FitObservationModel(data, model, options);
+  const std::vector<double>& estimate = fit.estimate.params;
+  ASSERT_EQ(estimate[2], 1.0) << fit.estimate.summary.message;
+  const Uncertainty joint = EstimateUncertainty(engine, estimate, {0, 1, 2}, lower, upper, {});
+  const Uncertainty held = EstimateUncertainty(engine, estimate, {0, 1}, lower, upper, {});
+  EXPECT_THAT(joint.method, ::testing::HasSubstr("without p_obs"));
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_TRUE(std::isfinite(joint.standard_errors[k]) && joint.standard_errors[k] > 0) << k;
+    EXPECT_DOUBLE_EQ(joint.standard_errors[k], held.standard_errors[k]) << k;
+    EXPECT_DOUBLE_EQ(joint.sandwich_standard_errors[k], held.sandwich_standard_errors[k]) << k;
+  }
+  EXPECT_TRUE(std::isnan(joint.standard_errors[2]));
+  EXPECT_TRUE(std::isnan(joint.correlation[0][2]));
+  EXPECT_DOUBLE_EQ(joint.correlation[0][1], held.correlation[0][1]);
 }
 
 // Over 50 seeded datasets, the 95% intervals of a joint (r_obs, theta_obs, p_obs) fit
