@@ -148,6 +148,7 @@ bool DiffusionPolicyTrainer::Options::IsValid(std::string* why) const {
   if (!(ema_max_decay >= 0.0 && ema_max_decay < 1.0)) return fail("ema_max_decay must be in [0, 1)");
   if (validation_every < 1) return fail("validation_every must be >= 1");
   if (validation_samples < 1) return fail("validation_samples must be >= 1");
+  if (threads < 0) return fail("threads = " + std::to_string(threads) + "; must be >= 0 (0: every core)");
   if (blas_threads < 0) return fail("blas_threads = " + std::to_string(blas_threads) + "; must be >= 0");
   if (resume && checkpoint_path.empty()) return fail("resume needs a checkpoint path");
   return observation.IsValid(why);

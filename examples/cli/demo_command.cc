@@ -34,6 +34,7 @@ void AddDemoCommand(CLI::App& app) {
   cmd->callback([args]() {
     Scenario scenario = MakeScenario(args->scenario);
     if (args->trajectories < 1) throw std::invalid_argument("--trajectories must be >= 1");
+    RequireThreads(args->threads);
     scenario.trajectories = args->trajectories;
     const AgentModel model = PaperAgentModel();
     SimulationOptions sim;

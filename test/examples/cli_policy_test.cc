@@ -378,6 +378,9 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
   ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
                              model.string() + " --steps 0"),
                      "steps = 0; must be >= 1");
+  ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
+                             model.string() + " --threads -1"),
+                     "threads = -1; must be >= 0");
   for (const auto& [dims, why] : {std::pair{"16,abc", "'abc' is not an integer"},
                                   std::pair{"16x,32", "'16x' is not an integer"},
                                   std::pair{"99999999999", "'99999999999' is out of range"}})

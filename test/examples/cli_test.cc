@@ -209,6 +209,7 @@ TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {
                      "--threads = -2; must be >= 0");
   ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --threads -1"),
                      "--threads = -1");
+  ExpectOneLineError(Glimpse("demo --threads -3"), "--threads = -3");
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories abc" + out),
                      "--trajectories");
   EXPECT_FALSE(fs::exists(dir_ / "never_noise"));
