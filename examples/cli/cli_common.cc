@@ -193,6 +193,15 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
   return params;
 }
 
+const CLI::Validator& Unsigned() {
+  static const CLI::Validator check(
+      [](const std::string& text) {
+        return text.find('-') != std::string::npos ? "'" + text + "' must be >= 0" : std::string();
+      },
+      "");
+  return check;
+}
+
 void RequireThreads(int threads) {
   if (threads < 0)
     throw std::invalid_argument("--threads = " + std::to_string(threads) +

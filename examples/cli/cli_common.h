@@ -28,6 +28,9 @@ std::vector<std::string> SplitList(const std::string& list);
 std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& list);
 std::map<std::string, double> ParseValues(const std::string& list);
 
+// The check of an unsigned option (a seed): CLI11 would take "-1" as 2^64 - 1.
+const CLI::Validator& Unsigned();
+
 // Refuses a negative --threads (0 means every core), naming the flag.
 void RequireThreads(int threads);
 

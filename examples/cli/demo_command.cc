@@ -29,7 +29,8 @@ void AddDemoCommand(CLI::App& app) {
       "demo", "Simulate a paper scenario, estimate r_obs and theta_obs with CEM, evaluate");
   cmd->add_option("--scenario", args->scenario, "scenario (default paper-obs-1)");
   cmd->add_option("--trajectories", args->trajectories, "trajectories (default 500)");
-  cmd->add_option("--seed", args->seed, "seed (default 1)");
+  cmd->add_option("--seed", args->seed, "seed (default 1)")
+      ->check(Unsigned());
   cmd->add_option("--threads", args->threads, "threads (default: all)");
   cmd->callback([args]() {
     Scenario scenario = MakeScenario(args->scenario);

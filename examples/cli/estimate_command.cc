@@ -28,14 +28,16 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_option("--bounds", args->bounds,
                   "search bounds, e.g. r_obs=20:90,theta_obs=0.2:1 (default: the model's)");
   cmd->add_option("--start", args->start, "start values, e.g. r_obs=50 (default: mid-bounds)");
-  cmd->add_option("--seed", args->seed, "estimator seed (default 1)");
+  cmd->add_option("--seed", args->seed, "estimator seed (default 1)")
+      ->check(Unsigned());
   cmd->add_option("--max-evaluations", args->max_evaluations, "objective budget (default 2000)");
   cmd->add_option("--threads", args->threads, "threads (default: all)");
   cmd->add_option("--bootstrap", args->bootstrap,
                   "also give 95% percentile intervals from this many bootstrap replicates "
                   "over trajectories (>= 2; default 0: none)");
   cmd->add_option("--bootstrap-seed", args->bootstrap_seed,
-                  "seed of the bootstrap's resampling (default 1)");
+                  "seed of the bootstrap's resampling (default 1)")
+      ->check(Unsigned());
   cmd->add_option("--out", args->out, "also write the JSON result to this file");
   cmd->add_flag("--force", args->force, "replace an existing --out file");
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");

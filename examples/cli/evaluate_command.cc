@@ -22,7 +22,8 @@ void AddEvaluateCommand(CLI::App& app) {
   cmd->add_option("--estimate", args->estimate,
                   "JSON file with an 'estimate' object (as written by estimate --out)")
       ->required();
-  cmd->add_option("--seed", args->seed, "seed of the fresh detection draws (default 1000003)");
+  cmd->add_option("--seed", args->seed, "seed of the fresh detection draws (default 1000003)")
+      ->check(Unsigned());
   cmd->add_option("--threads", args->threads, "threads (default: all)");
   cmd->add_flag("--json", args->json, "print one JSON object");
   cmd->callback([args]() {

@@ -37,7 +37,8 @@ void AddRolloutCommand(CLI::App& app) {
   auto* r = cmd->add_option("--r-obs", args->r_obs, "observation range (default: the scenario's)");
   auto* t = cmd->add_option("--theta-obs", args->theta_obs, "observation half-angle, radians");
   auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability");
-  cmd->add_option("--seed", args->seed, "seed of layouts, detections and diffusion noise (default 1000)");
+  cmd->add_option("--seed", args->seed, "seed of layouts, detections and diffusion noise (default 1000)")
+      ->check(Unsigned());
   cmd->add_option("--first-layout", args->first_layout,
                   "index of the first layout of the seed to roll out (default 0): "
                   "--first-layout 83 --trajectories 1 is layout 83 of a 100-layout run");

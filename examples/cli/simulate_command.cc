@@ -27,7 +27,8 @@ void AddSimulateCommand(CLI::App& app) {
   auto* p = cmd->add_option("--p-obs", args->p_obs, "detection probability in [0, 1]");
   scenario->excludes(r)->excludes(t)->excludes(p);
   auto* n = cmd->add_option("--trajectories", args->trajectories, "number of trajectories (default 500)");
-  cmd->add_option("--seed", args->seed, "seed of layouts, detections and noise (default 1)");
+  cmd->add_option("--seed", args->seed, "seed of layouts, detections and noise (default 1)")
+      ->check(Unsigned());
   cmd->add_option("--sigma-v", args->sigma_v, "generation noise on v (default 0: none)");
   cmd->add_option("--sigma-omega", args->sigma_omega, "generation noise on omega (default 0)");
   cmd->add_option("--lapse", args->lapse, "lapse probability of the generation noise (default 0)");

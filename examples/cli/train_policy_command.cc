@@ -37,7 +37,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_option("--steps", args->steps, "optimiser steps (default 4000)");
   cmd->add_option("--batch-size", args->batch_size, "samples per step (default 256)");
   cmd->add_option("--learning-rate", args->learning_rate, "peak AdamW learning rate (default 5e-4)");
-  cmd->add_option("--seed", args->seed, "seed of weights, batches and split (default 1)");
+  cmd->add_option("--seed", args->seed, "seed of weights, batches and split (default 1)")
+      ->check(Unsigned());
   cmd->add_option("--threads", args->threads, "LibTorch threads (default: all)");
   cmd->add_option("--blas-threads", args->blas_threads,
                   "OpenBLAS threads for LibTorch's matrix products (default 1; 0 leaves "

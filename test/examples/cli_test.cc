@@ -210,6 +210,11 @@ TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {
   ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --threads -1"),
                      "--threads = -1");
   ExpectOneLineError(Glimpse("demo --threads -3"), "--threads = -3");
+  // Seeds are unsigned: "-1" is refused, not taken as 2^64 - 1.
+  ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --seed -1" + out),
+                     "--seed: '-1' must be >= 0");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --bootstrap-seed -2"),
+                     "--bootstrap-seed: '-2' must be >= 0");
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories abc" + out),
                      "--trajectories");
   EXPECT_FALSE(fs::exists(dir_ / "never_noise"));
