@@ -348,6 +348,10 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
   // length scales (in the unit box's units) when trust_region_anisotropic.
   Eigen::VectorXd shape = Eigen::VectorXd::Ones(d);
   Eigen::VectorXd focus_lo, focus_width;  // the box last announced to problem.focus
+  // The last fit's inputs: its box (z = (u - fit_lo) / fit_width) and the points it
+  // saw, so that the result's fallback asks the GP in the coordinates it was fitted in.
+  Eigen::VectorXd fit_lo, fit_width;
+  std::vector<int> fit_used;
   for (int it = 0;; ++it) {
     const int n = static_cast<int>(points.size());
     double best = -kInf, worst = kInf;
@@ -436,6 +440,9 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
             "positive definite with jitter up to 1e-2)";
         break;
       }
+      fit_lo = box_lo;
+      fit_width = box_width;
+      fit_used = used;
       if (o.trust_region && o.trust_region_anisotropic) {
         // TuRBO's box: edges in proportion to the length scales, which the GP gives
         // in units of this box's widths.
@@ -561,13 +568,22 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
         "; the recommendation's value was non-finite, so the result is "
         "the evaluated point with the best posterior mean";
   }
+  // The GP's inputs are the last fit's box mapped onto the unit box (the whole box
+  // without a trust region), so a point is predicted at its image there, and only the
+  // points that fit saw are ranked: elsewhere its mean is the prior's, not a value.
+  // Without a fitted GP (the last fit failed) the best observation is taken.
   int chosen = -1;
   double chosen_mean = -kInf;
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (!std::isfinite(values[i])) continue;
-    const double m = gp.fitted() ? gp.PredictMean(points[i]) : values[i];
-    if (chosen < 0 || m > chosen_mean) chosen = static_cast<int>(i), chosen_mean = m;
-  }
+  auto consider = [&](int i, double m) {
+    if (!std::isfinite(values[i])) return;
+    if (chosen < 0 || m > chosen_mean) chosen = i, chosen_mean = m;
+  };
+  if (gp.fitted())
+    for (const int i : fit_used)
+      consider(i, gp.PredictMean((points[i] - fit_lo).cwiseQuotient(fit_width)));
+  if (chosen < 0)
+    for (size_t i = 0; i < points.size(); ++i)
+      consider(static_cast<int>(i), values[i]);
   result.params = full(points[chosen]);
   result.log_likelihood = values[chosen];
   summary.final_value = values[chosen];

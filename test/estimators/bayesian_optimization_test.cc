@@ -335,6 +335,37 @@ TEST(BayesianOptimizationTest, CountsAndReplacesNonFiniteValues) {
   EXPECT_TRUE(std::isfinite(r.log_likelihood));
 }
 
+TEST(BayesianOptimizationTest, NonFiniteRecommendationFallsBackInTheFittedUnits) {
+  // A noisy objective (declared standard error, values noise-free) whose last call,
+  // the recommendation's, is NaN. The GP of the trust region is fitted in its box's
+  // units; asked in the unit box's, it ranks the points by the mean at other places.
+  // The truth: on a smooth peak with tiny noise the point of best posterior mean is
+  // (within a few standard errors) the best observation, near the peak.
+  constexpr double kSe = 1e-4;
+  constexpr double kPeak = 0.63;
+  constexpr int kBudget = 30;
+  auto f = [](double x) { return -4.0 * (x - kPeak) * (x - kPeak); };
+  int calls = 0;
+  double best_observed = -std::numeric_limits<double>::infinity();
+  CountedProblem c = MakeProblem(
+      [&](const std::vector<double>& p) {
+        if (++calls == kBudget) return std::numeric_limits<double>::quiet_NaN();
+        best_observed = std::max(best_observed, f(p[0]));
+        return f(p[0]);
+      },
+      {0.0}, {1.0}, {0.1}, {0}, kSe);
+  BayesianOptimization::Options o;
+  o.trust_region_initial_length = 0.2;  // a box smaller than the bounds from the start
+  EstimatorOptions options;
+  options.max_evaluations = kBudget;
+  const EstimateResult r = BayesianOptimization(o).Estimate(c.problem, options);
+  ASSERT_EQ(calls, kBudget) << r.summary.FullReport();
+  EXPECT_THAT(r.summary.message, HasSubstr("best posterior mean"));
+  EXPECT_EQ(r.log_likelihood, f(r.params[0]));  // an evaluated point, as evaluated
+  EXPECT_GE(r.log_likelihood, best_observed - 3.0 * kSe) << r.summary.FullReport();
+  EXPECT_NEAR(r.params[0], kPeak, 0.02);
+}
+
 TEST(BayesianOptimizationTest, EveryEvaluationNonFiniteIsAFailure) {
   CountedProblem c = MakeProblem(
       [](const std::vector<double>&) { return std::numeric_limits<double>::quiet_NaN(); },
