@@ -6,6 +6,7 @@
 #include <string>
 
 #include "inference/parallel.h"
+#include "inference/random_stream.h"
 #include "inference/step_term.h"
 
 namespace glimpse {
@@ -119,19 +120,31 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
 
   const Dataset& data = engine.data();
   const ActionNoise& scoring = engine.scoring_noise();
-  // The exact term of step k with its current active set; every member has q = p_obs.
+  const LikelihoodOptions& options = engine.options();
+  const RandomStream stream(options.seed, RandomStream::Purpose::kMarginal);
+  // The term of step k with its current active set, as Evaluate computes it: every
+  // member has q = p_obs (none is active when p_obs = 0), and a live step with more
+  // than K active candidates is Monte Carlo with Evaluate's draws (addressed by
+  // trajectory, step, draw and obstacle), so the curve is Evaluate's value at every
+  // point, and the term is still constant between crossings.
   const std::vector<double> q(std::max(cache.max_candidates, 1), p_obs);
   auto term = [&](size_t k) {
     const internal::CachedStep& step = cache.steps[k];
     const size_t nc = step.num_candidates, i = traj_of[k];
     const std::span<const uint32_t> ids(&cache.candidate_ids[cand_at[k]], nc);
-    const internal::StepView view{i, &step, ids,
-                                  step.tabled() ? &cache.log_policy[table_at[k]] : nullptr,
-                                  {cache.relevant.data() + rel_at[k], step.num_relevant}};
+    const std::span<const double> qs(q.data(), nc);
+    const uint64_t a = p_obs > 0.0 ? active[k] : 0;
     auto live = [&](uint64_t mask) {
       return internal::LiveLogPolicy(data, model, scoring, i, step.step, ids, mask);
     };
-    return internal::ExactStepTerm(view, std::span<const double>(q.data(), nc), active[k], live);
+    if (!step.tabled() && internal::CountBits(a) > options.max_exact_candidates)
+      return internal::MonteCarloLogMarginal(qs, ids, a, options.monte_carlo_draws, stream,
+                                             static_cast<uint32_t>(i), step.step, live)
+          .log_value;
+    const internal::StepView view{i, &step, ids,
+                                  step.tabled() ? &cache.log_policy[table_at[k]] : nullptr,
+                                  {cache.relevant.data() + rel_at[k], step.num_relevant}};
+    return internal::ExactStepTerm(view, qs, a, live);
   };
 
   std::vector<double> terms(n_steps);

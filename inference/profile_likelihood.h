@@ -40,8 +40,11 @@ struct ProfileCurve {
 bool HasThreshold(const TrajectoryLikelihood& engine, int index,
                   std::span<const double> params);
 
+// Each piece's value is what engine.Evaluate gives inside it: a live step (no table)
+// with more than max_exact_candidates active candidates is, as there, a Monte Carlo
+// estimate from the engine's draws (common random numbers: constant between crossings).
 // Throws std::invalid_argument if the model has no threshold for parameter `index`,
-// if the engine uses Monte Carlo, or if [lower, upper] leaves the engine's box.
+// if the engine forces Monte Carlo, or if [lower, upper] leaves the engine's box.
 ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const double> params,
                           int index, double lower, double upper);
 

@@ -140,6 +140,23 @@ TEST(ExactProfileTest, AngleProfileMatchesEvaluate) {
   ExpectProfileMatchesEvaluate(engine, {60.0, 0.4, 0.9}, 1, kLower[1], kUpper[1]);
 }
 
+// With K = 2 on the wide box many steps have more than K candidates, so no table:
+// Evaluate scores those with 3 or more active by Monte Carlo, and the profile must
+// give the same value there (not the exact 2^|A| sum) with the same draws.
+TEST(ExactProfileTest, LiveStepsBeyondKMatchEvaluatesMonteCarlo) {
+  LikelihoodOptions options = Options();
+  options.max_exact_candidates = 2;
+  options.monte_carlo_draws = 32;  // fewer live policy calls; the draws are shared anyway
+  options.seed = 5;
+  const auto engine = MakeEngine(options);
+  ASSERT_GT(engine.cache().live_steps, 0u);
+  // Only the widest cones of the box reach 3 candidates at once on this dataset.
+  const std::vector<double> wide = {kUpper[0], kUpper[1], 0.7};
+  ASSERT_GT(engine.Evaluate(wide).monte_carlo_steps, 0u) << "no step has 3 or more active";
+  ExpectProfileMatchesEvaluate(engine, wide, 0, 50.0, kUpper[0]);
+  ExpectProfileMatchesEvaluate(engine, wide, 1, kLower[1], kUpper[1]);
+}
+
 TEST(ExactProfileTest, ProfileOfTheTruthPeaksNearIt) {
   const auto engine = MakeEngine();
   const ProfileCurve r = ExactProfile(engine, kTruth, 0, 25.0, 65.0);
