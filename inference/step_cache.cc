@@ -202,7 +202,8 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
 }
 
 StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
-                            std::span<const double> lower, std::span<const double> upper) {
+                            std::span<const double> lower, std::span<const double> upper,
+                            bool monte_carlo) {
   StepCache out;
   out.constant = cache.constant;
   out.num_steps = cache.num_steps;
@@ -226,7 +227,9 @@ StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
         out.candidate_ids.push_back(cache.candidate_ids[cand + b]);
       }
       const int n_kept = std::popcount(kept);
-      bool constant = n_kept > 0 && step.tabled();
+      // Under forced Monte Carlo the full engine draws such a step's term (its value
+      // and variance) at every evaluation: folding the exact term would differ.
+      bool constant = !monte_carlo && n_kept > 0 && step.tabled();
       for (size_t b = 0; constant && b < nc; ++b)
         constant = !((kept >> b) & 1u) ||
                    model.observation->ConstantProbability(cache.candidates[cand + b], lower, upper);

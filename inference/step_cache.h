@@ -81,9 +81,12 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
 // all detected with one fixed p_obs everywhere in the box
 // (ObservationModel::ConstantProbability), join the trajectory's constant.
 // Inside the smaller box an evaluation agrees with `cache` to rounding (the constant
-// is summed in another order), and is as deterministic.
+// is summed in another order), and is as deterministic. `monte_carlo`: the engine
+// scores every step with a candidate by Monte Carlo (force_monte_carlo), so the steps
+// of fixed probability are kept as they are (their exact term is not the engine's).
 StepCache RestrictStepCache(const StepCache& cache, const AgentModel& model,
-                            std::span<const double> lower, std::span<const double> upper);
+                            std::span<const double> lower, std::span<const double> upper,
+                            bool monte_carlo = false);
 
 // log pi(u_t | x_t, z) for z = the candidates of `step` whose bit is set in `mask`,
 // computed live (for steps without a table).

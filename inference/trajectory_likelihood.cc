@@ -90,7 +90,8 @@ TrajectoryLikelihood TrajectoryLikelihood::Restricted(std::vector<double> lower,
   r.upper_ = std::move(upper);
   r.options_ = options_;
   r.scoring_ = scoring_;
-  r.cache_ = internal::RestrictStepCache(cache_, model_, r.lower_, r.upper_);
+  r.cache_ = internal::RestrictStepCache(cache_, model_, r.lower_, r.upper_,
+                                         options_.force_monte_carlo);
   return r;
 }
 

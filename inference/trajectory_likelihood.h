@@ -73,7 +73,8 @@ class TrajectoryLikelihood {
 
   // An engine for a smaller box [lower, upper] inside this one, derived from this
   // engine's cache without touching the dataset again (step_cache.h). Evaluations
-  // inside the smaller box agree to rounding, faster: fewer candidates survive.
+  // inside the smaller box agree to rounding, faster: fewer candidates survive. Under
+  // force_monte_carlo the standard error and the Monte Carlo steps agree too.
   TrajectoryLikelihood Restricted(std::vector<double> lower, std::vector<double> upper) const;
 
   const std::vector<double>& lower() const { return lower_; }

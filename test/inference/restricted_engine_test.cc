@@ -122,5 +122,39 @@ TEST(RestrictedEngineTest, PointBoxOfAFixedParameter) {
   for (int trial = 0; trial < kTrials; ++trial) ExpectAgrees(full, restricted, RandomPoint(rng, lower, upper));
 }
 
+TEST(RestrictedEngineTest, ForcedMonteCarloKeepsTheStepsOfFixedProbability) {
+  // With p_obs fixed, a candidate inside every cone of the box has one probability:
+  // without Monte Carlo its step's exact term is a constant, but the full engine under
+  // force_monte_carlo draws it at every evaluation, and the restricted one must too.
+  LikelihoodOptions options;
+  options.threads = 1;
+  options.force_monte_carlo = true;
+  options.monte_carlo_draws = 64;
+  options.seed = 3;
+  const auto data = Data(true);
+  const TrajectoryLikelihood full(data, PaperAgentModel(), kLower, kUpper, options);
+  const std::vector<double> lower = {36.0, 0.42, 0.7}, upper = {44.0, 0.55, 0.7};
+  const auto restricted = full.Restricted(lower, upper);
+  // Some step is folded into the constant without Monte Carlo: fewer steps remain than
+  // where p_obs is free (then no probability is fixed).
+  const auto exact = MakeEngine(data);
+  ASSERT_LT(exact.Restricted(lower, upper).cache().steps.size(),
+            exact.Restricted({36.0, 0.42, 0.6}, {44.0, 0.55, 0.8}).cache().steps.size());
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const std::vector<double> p = trial == 0 ? lower : RandomPoint(rng, lower, upper);
+    const LikelihoodResult a = full.Evaluate(p), b = restricted.Evaluate(p);
+    ASSERT_GT(a.monte_carlo_steps, 0u);
+    EXPECT_NEAR(b.log_likelihood, a.log_likelihood,
+                kRelativeTolerance * std::abs(a.log_likelihood)) << "trial " << trial;
+    EXPECT_NEAR(b.standard_error, a.standard_error, kRelativeTolerance * a.standard_error)
+        << "trial " << trial;
+    EXPECT_EQ(b.monte_carlo_steps, a.monte_carlo_steps) << "trial " << trial;
+    // Steps with nothing detectable in the box still move to the constant.
+    EXPECT_EQ(b.exact_steps + b.constant_steps, a.exact_steps + a.constant_steps);
+    EXPECT_EQ(b.non_finite_steps, a.non_finite_steps);
+  }
+}
+
 }  // namespace
 }  // namespace glimpse
