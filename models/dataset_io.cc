@@ -284,8 +284,8 @@ void CheckDatasetOutput(const std::string& dir, bool overwrite) {
 
 void WriteDataset(const Dataset& data, const std::string& dir, bool overwrite) {
   if (data.trajectories.empty()) throw std::invalid_argument("WriteDataset: no trajectories");
-  // A simulation driven by absurd noise (sigma 1e300) overflows; say so rather than write
-  // a folder that ReadDataset refuses.
+  // A state that overflowed (a simulation driven by absurd noise, say) is refused here,
+  // rather than written into a folder that ReadDataset would refuse.
   for (size_t t = 0; t < data.trajectories.size(); ++t) {
     const Trajectory& traj = data.trajectories[t];
     for (size_t k = 0; k < traj.states.size(); ++k) {

@@ -37,7 +37,7 @@ Dataset ReadDataset(const std::string& dir);
 
 // Writes the folder atomically; an existing folder is replaced only with overwrite and
 // only if it is a dataset (holds meta.json). Refuses, before writing anything, a
-// dataset with a non-finite state or obstacle (ReadDataset would refuse it).
+// dataset with a non-finite state (ReadDataset would refuse it).
 void WriteDataset(const Dataset& dataset, const std::string& dir, bool overwrite = false);
 
 // What WriteDataset would refuse about the place, checked before the work that makes the
