@@ -63,73 +63,129 @@ SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, doubl
         rel += step.num_relevant;
         continue;
       }
-      // L = sum_s w_s pi_s, summed in logs: a_s = log w_s + log pi_s, shifted by the
-      // largest, so that L >= 1 after the shift and no term is clamped. Shifting by the
-      // best log pi instead failed at p_obs = 1: a candidate well inside has q = 1, a
-      // subset leaving it out weight 0, and if that subset had the best log pi the
-      // others fell below exp's range (the value -inf or hundreds of nats off, the
-      // gradient inf x 0). Zero-weight subsets are no terms of L and are skipped for
-      // its gradient too: their weight is 0 only because q rounded to 1 (the true one
-      // is below 2^-53 and unknown), where the value is flat in q (q cannot exceed 1),
-      // and their derivative +-pi_s (w_s without j's factor) would overflow. So
-      // dL/dq_j = sum of the represented terms, w_s pi_s / q_j if j is in s, else
-      // -w_s pi_s / (1 - q_j). Over the step's relevant subsets when they are fewer and
-      // provably dominate (as in SparseLogMarginal), else all.
+      // L = sum_s w_s pi_s over the step's relevant subsets when they are fewer and
+      // provably dominate (as in SparseLogMarginal), else over all; dL/dq_j = sum_s
+      // dw_s/dq_j pi_s. Two ways to sum it, both shifted by a maximum m:
+      //  - linear (the common case, every q < 1): e_s = exp(log pi_s - m), m the best
+      //    log pi, w_s as a product. Fast, and exact unless L comes out tiny, which
+      //    happens only when the best-policy subsets have weights near 0.
+      //  - in logs: a_s = log w_s + log pi_s shifted by the largest, so L >= 1 and no
+      //    term is clamped. Needed at p_obs = 1: a candidate well inside has q = 1, a
+      //    subset leaving it out weight 0, and if that subset had the best log pi the
+      //    linear sum's terms fell below exp's range (the value -inf or hundreds of
+      //    nats off, the gradient inf x 0). Zero-weight subsets are no terms of L and
+      //    are skipped for its gradient too: their weight is 0 only because q rounded
+      //    to 1 (the true one is below 2^-53 and unknown), where the value is flat in q
+      //    (q cannot exceed 1), and their derivative +-pi_s would overflow. So there
+      //    dL/dq_j = sum of the represented terms, w_s pi_s / q_j if j is in s, else
+      //    -w_s pi_s / (1 - q_j).
       const size_t na = index.size();
       const std::span<const uint16_t> relevant(cache.relevant.data() + rel, step.num_relevant);
       rel += step.num_relevant;
-      log_q.resize(na);
-      log_not_q.resize(na);
+      const bool sparse = relevant.size() < (size_t{1} << na);
+      double log_w_max = 0.0;  // for the dominance test of the relevant subsets
+      bool certain = false;
       for (size_t j = 0; j < na; ++j) {
-        log_q[j] = std::log(q[j]);
-        log_not_q[j] = std::log1p(-q[j]);  // -inf at q = 1
+        if (sparse) log_w_max += std::log(std::max(q[j], 1.0 - q[j]));
+        certain = certain || q[j] >= 1.0;
       }
-      auto term = [&](uint64_t s) {  // log w_s + log pi_s; -inf for a zero weight
-        double lw = log_pi[s];
-        for (size_t j = 0; j < na; ++j) lw += ((s >> index[j]) & 1u) ? log_q[j] : log_not_q[j];
-        return lw;
-      };
+      const double omitted = step.relevant_floor + log_w_max + na * 0.6931471805599453;
       double m = -std::numeric_limits<double>::infinity(), L = 0.0;
-      auto accumulate = [&](uint64_t s) {
-        const double a = term(s);
-        if (!(a > -std::numeric_limits<double>::infinity())) return;
-        const double e = std::exp(a - m);
-        L += e;
-        for (size_t j = 0; j < na; ++j)
-          dlogl[j] += ((s >> index[j]) & 1u) ? e / q[j] : -e / (1.0 - q[j]);
-      };
-      bool done = false;
-      dlogl.assign(na, 0.0);
-      if (relevant.size() < (size_t{1} << na)) {
-        for (const uint16_t r : relevant)
-          if (!(r & ~active)) m = std::max(m, term(r));
-        if (std::isfinite(m)) {
+      // Sums over `relevant` (sparse) or every subset of `active`; true when the
+      // relevant subsets dominate (always true for all subsets).
+      auto linear = [&](bool over_relevant) {
+        m = -std::numeric_limits<double>::infinity(), L = 0.0;
+        dlogl.assign(na, 0.0);
+        auto accumulate = [&](uint64_t s) {
+          const double e = std::exp(std::max(log_pi[s] - m, -745.0));
+          double w = 1.0;
+          for (size_t j = 0; j < na; ++j) w *= ((s >> index[j]) & 1u) ? q[j] : 1.0 - q[j];
+          L += w * e;
+          for (size_t j = 0; j < na; ++j) {
+            const bool in = (s >> index[j]) & 1u;
+            const double factor = in ? q[j] : 1.0 - q[j];
+            double rest;
+            if (factor > 1e-150) {
+              rest = w / factor;
+            } else {  // the factor is (nearly) 0: form the product without it
+              rest = 1.0;
+              for (size_t l = 0; l < na; ++l)
+                if (l != j) rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
+            }
+            dlogl[j] += (in ? rest : -rest) * e;
+          }
+        };
+        if (over_relevant) {
+          for (const uint16_t r : relevant)
+            if (!(r & ~active)) m = std::max(m, log_pi[r]);
+          if (!std::isfinite(m)) return false;
           for (const uint16_t r : relevant)
             if (!(r & ~active)) accumulate(r);
-          double log_w_max = 0.0;
-          for (size_t j = 0; j < na; ++j) log_w_max += std::log(std::max(q[j], 1.0 - q[j]));
-          const double omitted = step.relevant_floor + log_w_max + na * 0.6931471805599453;
-          done = m + std::log(L) >= omitted + internal::kDominance;
+          return L > 0.0 && m + std::log(L) >= omitted + internal::kDominance;
         }
-      }
-      if (!done) {
-        m = -std::numeric_limits<double>::infinity();
-        L = 0.0;
-        dlogl.assign(na, 0.0);
         for (uint64_t s = active;; s = (s - 1) & active) {
-          m = std::max(m, term(s));
+          m = std::max(m, log_pi[s]);
           if (s == 0) break;
-        }
-        if (!std::isfinite(m)) {  // no subset the weights allow has a finite log pi
-          sum += m;
-          continue;
         }
         for (uint64_t s = active;; s = (s - 1) & active) {
           accumulate(s);
           if (s == 0) break;
         }
+        return true;
+      };
+      auto in_logs = [&](bool over_relevant) {
+        log_q.resize(na);
+        log_not_q.resize(na);
+        for (size_t j = 0; j < na; ++j) {
+          log_q[j] = std::log(q[j]);
+          log_not_q[j] = std::log1p(-q[j]);  // -inf at q = 1
+        }
+        auto term = [&](uint64_t s) {  // log w_s + log pi_s; -inf for a zero weight
+          double lw = log_pi[s];
+          for (size_t j = 0; j < na; ++j) lw += ((s >> index[j]) & 1u) ? log_q[j] : log_not_q[j];
+          return lw;
+        };
+        auto accumulate = [&](uint64_t s) {
+          const double a = term(s);
+          if (!(a > -std::numeric_limits<double>::infinity())) return;
+          const double e = std::exp(a - m);
+          L += e;
+          for (size_t j = 0; j < na; ++j)
+            dlogl[j] += ((s >> index[j]) & 1u) ? e / q[j] : -e / (1.0 - q[j]);
+        };
+        m = -std::numeric_limits<double>::infinity(), L = 0.0;
+        dlogl.assign(na, 0.0);
+        if (over_relevant) {
+          for (const uint16_t r : relevant)
+            if (!(r & ~active)) m = std::max(m, term(r));
+          if (!std::isfinite(m)) return false;
+          for (const uint16_t r : relevant)
+            if (!(r & ~active)) accumulate(r);
+          return m + std::log(L) >= omitted + internal::kDominance;
+        }
+        for (uint64_t s = active;; s = (s - 1) & active) {
+          m = std::max(m, term(s));
+          if (s == 0) break;
+        }
+        if (!std::isfinite(m)) return true;  // no subset the weights allow: L = 0
+        for (uint64_t s = active;; s = (s - 1) & active) {
+          accumulate(s);
+          if (s == 0) break;
+        }
+        return true;
+      };
+      // The linear sum is trusted where its L is far above what the clamp at exp(-745)
+      // can add (at most 2^12 terms of 5e-324).
+      constexpr double kLinearFloor = 1e-200;
+      const bool linear_done = !certain && ((sparse && linear(true)) || linear(false));
+      if (!linear_done || !(L > kLinearFloor)) {
+        if (!(sparse && in_logs(true))) in_logs(false);
+        if (!std::isfinite(m)) {  // no subset the weights allow has a finite log pi
+          sum += m;
+          continue;
+        }
       }
-      sum += m + std::log(L);  // L >= 1: the largest term is exp(0)
+      sum += m + std::log(L);
       for (size_t j = 0; j < na; ++j)
         for (size_t p = 0; p < n_par; ++p) grad[p] += dlogl[j] / L * dq[j * n_par + p];
     }
