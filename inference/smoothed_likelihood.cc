@@ -91,95 +91,77 @@ SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, doubl
       }
       const double omitted = step.relevant_floor + log_w_max + na * 0.6931471805599453;
       double m = -std::numeric_limits<double>::infinity(), L = 0.0;
-      // Sums over `relevant` (sparse) or every subset of `active`; true when the
-      // relevant subsets dominate (always true for all subsets).
-      auto linear = [&](bool over_relevant) {
+      // m = the largest key(s) over the subsets summed, then add(s) for each: over the
+      // relevant subsets (true when they dominate) or over every subset of `active`.
+      auto sum_subsets = [&](bool over_relevant, const auto& key, const auto& add) {
         m = -std::numeric_limits<double>::infinity(), L = 0.0;
         dlogl.assign(na, 0.0);
-        auto accumulate = [&](uint64_t s) {
-          const double e = std::exp(std::max(log_pi[s] - m, -745.0));
-          double w = 1.0;
-          for (size_t j = 0; j < na; ++j) w *= ((s >> index[j]) & 1u) ? q[j] : 1.0 - q[j];
-          L += w * e;
-          for (size_t j = 0; j < na; ++j) {
-            const bool in = (s >> index[j]) & 1u;
-            const double factor = in ? q[j] : 1.0 - q[j];
-            double rest;
-            if (factor > 1e-150) {
-              rest = w / factor;
-            } else {  // the factor is (nearly) 0: form the product without it
-              rest = 1.0;
-              for (size_t l = 0; l < na; ++l)
-                if (l != j) rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
-            }
-            dlogl[j] += (in ? rest : -rest) * e;
-          }
-        };
         if (over_relevant) {
           for (const uint16_t r : relevant)
-            if (!(r & ~active)) m = std::max(m, log_pi[r]);
+            if (!(r & ~active)) m = std::max(m, key(r));
           if (!std::isfinite(m)) return false;
           for (const uint16_t r : relevant)
-            if (!(r & ~active)) accumulate(r);
+            if (!(r & ~active)) add(r);
           return L > 0.0 && m + std::log(L) >= omitted + internal::kDominance;
         }
         for (uint64_t s = active;; s = (s - 1) & active) {
-          m = std::max(m, log_pi[s]);
+          m = std::max(m, key(s));
           if (s == 0) break;
         }
+        if (!std::isfinite(m)) return true;  // no subset has a finite term: L = 0
         for (uint64_t s = active;; s = (s - 1) & active) {
-          accumulate(s);
+          add(s);
           if (s == 0) break;
         }
         return true;
       };
-      auto in_logs = [&](bool over_relevant) {
+      auto log_policy = [&](uint64_t s) { return log_pi[s]; };
+      auto add_linear = [&](uint64_t s) {
+        const double e = std::exp(std::max(log_pi[s] - m, -745.0));
+        double w = 1.0;
+        for (size_t j = 0; j < na; ++j) w *= ((s >> index[j]) & 1u) ? q[j] : 1.0 - q[j];
+        L += w * e;
+        for (size_t j = 0; j < na; ++j) {
+          const bool in = (s >> index[j]) & 1u;
+          const double factor = in ? q[j] : 1.0 - q[j];
+          double rest;
+          if (factor > 1e-150) {
+            rest = w / factor;
+          } else {  // the factor is (nearly) 0: form the product without it
+            rest = 1.0;
+            for (size_t l = 0; l < na; ++l)
+              if (l != j) rest *= ((s >> index[l]) & 1u) ? q[l] : 1.0 - q[l];
+          }
+          dlogl[j] += (in ? rest : -rest) * e;
+        }
+      };
+      auto log_term = [&](uint64_t s) {  // log w_s + log pi_s; -inf for a zero weight
+        double a = log_pi[s];
+        for (size_t j = 0; j < na; ++j) a += ((s >> index[j]) & 1u) ? log_q[j] : log_not_q[j];
+        return a;
+      };
+      auto add_in_logs = [&](uint64_t s) {
+        const double a = log_term(s);
+        if (!(a > -std::numeric_limits<double>::infinity())) return;
+        const double e = std::exp(a - m);
+        L += e;
+        for (size_t j = 0; j < na; ++j)
+          dlogl[j] += ((s >> index[j]) & 1u) ? e / q[j] : -e / (1.0 - q[j]);
+      };
+      if (!certain && !(sparse && sum_subsets(true, log_policy, add_linear)))
+        sum_subsets(false, log_policy, add_linear);
+      // The linear sum is trusted where its L is far above what the clamp at exp(-745)
+      // can add (at most 2^12 terms of 5e-324).
+      constexpr double kLinearFloor = 1e-200;
+      if (certain || !(L > kLinearFloor)) {
         log_q.resize(na);
         log_not_q.resize(na);
         for (size_t j = 0; j < na; ++j) {
           log_q[j] = std::log(q[j]);
           log_not_q[j] = std::log1p(-q[j]);  // -inf at q = 1
         }
-        auto term = [&](uint64_t s) {  // log w_s + log pi_s; -inf for a zero weight
-          double lw = log_pi[s];
-          for (size_t j = 0; j < na; ++j) lw += ((s >> index[j]) & 1u) ? log_q[j] : log_not_q[j];
-          return lw;
-        };
-        auto accumulate = [&](uint64_t s) {
-          const double a = term(s);
-          if (!(a > -std::numeric_limits<double>::infinity())) return;
-          const double e = std::exp(a - m);
-          L += e;
-          for (size_t j = 0; j < na; ++j)
-            dlogl[j] += ((s >> index[j]) & 1u) ? e / q[j] : -e / (1.0 - q[j]);
-        };
-        m = -std::numeric_limits<double>::infinity(), L = 0.0;
-        dlogl.assign(na, 0.0);
-        if (over_relevant) {
-          for (const uint16_t r : relevant)
-            if (!(r & ~active)) m = std::max(m, term(r));
-          if (!std::isfinite(m)) return false;
-          for (const uint16_t r : relevant)
-            if (!(r & ~active)) accumulate(r);
-          return m + std::log(L) >= omitted + internal::kDominance;
-        }
-        for (uint64_t s = active;; s = (s - 1) & active) {
-          m = std::max(m, term(s));
-          if (s == 0) break;
-        }
-        if (!std::isfinite(m)) return true;  // no subset the weights allow: L = 0
-        for (uint64_t s = active;; s = (s - 1) & active) {
-          accumulate(s);
-          if (s == 0) break;
-        }
-        return true;
-      };
-      // The linear sum is trusted where its L is far above what the clamp at exp(-745)
-      // can add (at most 2^12 terms of 5e-324).
-      constexpr double kLinearFloor = 1e-200;
-      const bool linear_done = !certain && ((sparse && linear(true)) || linear(false));
-      if (!linear_done || !(L > kLinearFloor)) {
-        if (!(sparse && in_logs(true))) in_logs(false);
+        if (!(sparse && sum_subsets(true, log_term, add_in_logs)))
+          sum_subsets(false, log_term, add_in_logs);
         if (!std::isfinite(m)) {  // no subset the weights allow has a finite log pi
           sum += m;
           continue;
