@@ -162,20 +162,19 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
   }
   result.params = SmoothedCost(smooth, problem, options_.final_temperature, scale,
                                &smooth_evaluations, 0).Full(u.data());
-  const int all_smooth = smooth_evaluations;
-  summary.evaluations += smooth_evaluations;
-  summary.non_finite_evaluations += smooth_non_finite;
-  smooth_evaluations = 0;
   // Why it stopped is why the last stage stopped, the one whose point is returned.
   summary.termination = FromCeres(last);
   summary.message = "annealed L-BFGS (" + stages + ")";
-  if (summary.iterations > 0 && all_smooth > 0 && smooth_non_finite == all_smooth)
+  if (summary.iterations > 0 && smooth_evaluations > 0 && smooth_non_finite == smooth_evaluations)
     summary.message += "; every smoothed-likelihood evaluation was non-finite";
   else if (last == ceres::NO_CONVERGENCE)
     summary.message += "; the last stage reached max_iterations_per_stage = " +
                        std::to_string(options_.max_iterations_per_stage);
   else if (summary.termination == TerminationType::kFailure)
     summary.message += "; the last stage failed: " + last_message;
+  summary.evaluations += smooth_evaluations;
+  summary.non_finite_evaluations += smooth_non_finite;
+  smooth_evaluations = 0;
 
   // The hard finish needs room for a few sweeps; without it, stop at the budget.
   constexpr int kFinishBudget = 10;

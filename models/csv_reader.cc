@@ -22,13 +22,13 @@ std::vector<std::string_view> Split(std::string_view line) {
   return out;
 }
 
-// 'field', appended rather than "'" + std::string(field): GCC 12 warns (-Wrestrict, a
-// false positive) on the insert at offset 0 that operator+(const char*, string&&) inlines.
+}  // namespace
+
+// Appended rather than "'" + std::string(field): GCC 12 warns (-Wrestrict, a false
+// positive) on the insert at offset 0 that operator+(const char*, string&&) inlines.
 std::string Quoted(std::string_view field) {
   return std::string("'").append(field).append("'");
 }
-
-}  // namespace
 
 CsvReader::CsvReader(const std::string& path, std::vector<std::string> columns)
     : path_(path), columns_(std::move(columns)) {

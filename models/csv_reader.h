@@ -8,6 +8,9 @@
 
 namespace glimpse::internal {
 
+// 'field', for the messages that quote a cell.
+std::string Quoted(std::string_view field);
+
 class CsvReader {
  public:
   // Opens `path` and checks that the header is exactly `columns`.

@@ -188,10 +188,7 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
       w.obstacles.push_back(Obstacle::Replayed({c}, dt, radius));  // track filled below
       replayed.emplace_back(t, static_cast<long>(w.obstacles.size() - 1));
     } else {
-      // Appended rather than "'" + std::string(motion): GCC 12 warns (-Wrestrict) on the
-      // insert at offset 0 that operator+(const char*, string&&) inlines.
-      csv.Fail(2, std::string("'").append(motion).append(
-                      "'; expected static, constant_velocity or replayed"));
+      csv.Fail(2, internal::Quoted(motion) + "; expected static, constant_velocity or replayed");
     }
   }
   if (replayed.empty()) return;
