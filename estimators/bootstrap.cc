@@ -310,17 +310,27 @@ BootstrapResult BootstrapIntervals(const TrajectoryLikelihood& engine,
   }
 
   const double tail = 0.5 * (1.0 - options.level);
+  const double count = static_cast<double>(result.maxima.size());
+  std::vector<double> means(dim, 0.0);
   for (size_t k = 0; k < dim; ++k) {
     std::vector<double> x;
     for (const auto& point : result.maxima) x.push_back(point[k]);
     std::sort(x.begin(), x.end());
     result.intervals.push_back({Percentile(x, tail), Percentile(x, 1.0 - tail)});
-    double mean = 0.0;
-    for (double v : x) mean += v;
-    mean /= static_cast<double>(x.size());
-    double ss = 0.0;
-    for (double v : x) ss += (v - mean) * (v - mean);
-    result.standard_errors.push_back(std::sqrt(ss / static_cast<double>(x.size() - 1)));
+    for (double v : x) means[k] += v;
+    means[k] /= count;
+  }
+  std::vector<std::vector<double>> cov(dim, std::vector<double>(dim, 0.0));
+  for (const auto& point : result.maxima)
+    for (size_t a = 0; a < dim; ++a)
+      for (size_t b = 0; b < dim; ++b)
+        cov[a][b] += (point[a] - means[a]) * (point[b] - means[b]) / (count - 1.0);
+  result.correlation.assign(dim, std::vector<double>(dim, std::numeric_limits<double>::quiet_NaN()));
+  for (size_t a = 0; a < dim; ++a) {
+    result.standard_errors.push_back(std::sqrt(cov[a][a]));
+    for (size_t b = 0; b < dim; ++b)
+      if (cov[a][a] > 0.0 && cov[b][b] > 0.0)
+        result.correlation[a][b] = cov[a][b] / std::sqrt(cov[a][a] * cov[b][b]);
   }
   result.engine_evaluations = cache.size();
   std::ostringstream method;

@@ -65,6 +65,8 @@ struct BootstrapOptions {
 struct BootstrapResult {
   std::vector<std::pair<double, double>> intervals;  // per estimated parameter
   std::vector<double> standard_errors;               // per estimated parameter
+  // Of the replicates' maxima; NaN for a parameter that did not vary across them.
+  std::vector<std::vector<double>> correlation;
   std::vector<std::vector<double>> maxima;           // [replicate][estimated parameter]
   int replicates = 0;
   uint64_t seed = 0;

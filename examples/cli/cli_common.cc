@@ -145,8 +145,13 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
       bi[fit.estimated[k]] = {b.intervals[k].first, b.intervals[k].second};
       bse[fit.estimated[k]] = finite_or_null(b.standard_errors[k]);
     }
+    nlohmann::json bc = nlohmann::json::object();
+    for (size_t a = 0; a < b.correlation.size(); ++a)
+      for (size_t c = 0; c < b.correlation.size(); ++c)
+        bc[fit.estimated[a]][fit.estimated[c]] = finite_or_null(b.correlation[a][c]);
     out["bootstrap_interval"] = bi;
     out["bootstrap_standard_errors"] = bse;
+    out["bootstrap_correlation"] = bc;
     out["bootstrap"] = {{"replicates", b.replicates},
                         {"seed", b.seed},
                         {"engine_evaluations", b.engine_evaluations},

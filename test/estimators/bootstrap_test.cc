@@ -143,6 +143,21 @@ void ExpectAgreesWithProfile(const FitResult& fit) {
     EXPECT_LT(hi - lo, kWidthFactor * profile) << name << ": profile " << profile;
     EXPECT_GT(hi - lo, profile / kWidthFactor) << name << ": profile " << profile;
   }
+  // The correlation is that of the replicates' maxima, computed here in two passes.
+  const size_t dim = fit.estimated.size();
+  ASSERT_EQ(b.correlation.size(), dim);
+  for (size_t a = 0; a < dim; ++a)
+    for (size_t c = 0; c < dim; ++c) {
+      double ma = 0.0, mc = 0.0;
+      for (const auto& m : b.maxima) ma += m[a] / kReplicates, mc += m[c] / kReplicates;
+      double sac = 0.0, saa = 0.0, scc = 0.0;
+      for (const auto& m : b.maxima) {
+        sac += (m[a] - ma) * (m[c] - mc);
+        saa += (m[a] - ma) * (m[a] - ma);
+        scc += (m[c] - mc) * (m[c] - mc);
+      }
+      EXPECT_NEAR(b.correlation[a][c], sac / std::sqrt(saa * scc), 1e-9) << a << ", " << c;
+    }
   // The fit's estimate is the exact maximum: the full-data search stays there.
   EXPECT_EQ(b.full_data_gain, 0.0) << b.BriefReport();
   EXPECT_EQ(b.at_box_edge, 0) << b.BriefReport();
