@@ -14,6 +14,7 @@ add_library(glimpse_estimators
   profile_estimator.cc
   full_profile.cc
   level_crossing.cc
+  local_curvature.cc
   uncertainty.cc
 )
 target_include_directories(glimpse_estimators PUBLIC ${PROJECT_SOURCE_DIR})

@@ -98,7 +98,7 @@ struct EstimateResult {
   // correlation matrix, when computed (see estimators/uncertainty.h); empty otherwise.
   std::vector<std::pair<double, double>> intervals;
   std::vector<std::vector<double>> correlation;
-  std::vector<double> standard_errors, sandwich_standard_errors;  // smoothed Hessian
+  std::vector<double> standard_errors, sandwich_standard_errors;  // Hessian; NaN for thresholds
   std::string interval_method;
 };
 

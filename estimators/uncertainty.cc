@@ -2,15 +2,16 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
 #include "estimators/full_profile.h"
 #include "estimators/level_crossing.h"
+#include "estimators/local_curvature.h"
 #include "estimators/profile_estimator.h"
 #include "inference/profile_likelihood.h"
 #include "inference/random_stream.h"
-#include "inference/smoothed_likelihood.h"
 
 namespace glimpse {
 namespace {
@@ -21,6 +22,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kCrossingResolution = 1e-7;
 // The smallest line-search scale of the full profiles, as a fraction of the box.
 constexpr double kMinimumScale = 1e-6;
+// The Hessian's steps, as fractions of each interval (of its half-width: about one
+// standard error) and of the room to the box's nearer bound.
+constexpr double kCurvatureStep = 0.5;
+constexpr double kInsideBox = 0.999;
 
 // The point on one side of x0 where f falls to `cut`, within [x0, bound]; the bound if
 // f stays above it. f is the hard likelihood along a smooth parameter.
@@ -35,10 +40,14 @@ double Crossing(const std::function<double(double)>& f, double x0, double bound,
 
 bool UncertaintyOptions::IsValid(std::string* why) const {
   if (!(level > 0.0 && level < 1.0)) return *why = "level must be in (0, 1)", false;
-  if (!(temperature > 0.0)) return *why = "temperature must be > 0", false;
   if (!(improvement_tolerance >= 0.0)) return *why = "improvement_tolerance must be >= 0", false;
   if (max_restarts < 0) return *why = "max_restarts must be >= 0", false;
   return true;
+}
+
+double ThresholdProfileCut(double level) {
+  // P(max(E1, E2) <= c) = (1 - exp(-c))^2 for E1, E2 independent Exp(1).
+  return -std::log1p(-std::sqrt(level));
 }
 
 double ProfileCut(double level) {
@@ -54,20 +63,21 @@ double ProfileCut(double level) {
 
 namespace {
 
-// Each parameter's interval with the others at the estimate. With `follow_ridge`,
+// Each parameter's interval with the others at the estimate, cut at its level in
+// `cuts` (log-likelihoods). With `follow_ridge`,
 // pairs of threshold parameters (the cone's corner couples r_obs and theta_obs) are
 // widened by the exact profiles taken with the other held at its interval's ends,
 // against the same cut: that follows the ridge of the joint region which holding the
 // other fixed misses.
 std::vector<std::pair<double, double>> ConditionalIntervals(
     const TrajectoryLikelihood& engine, const std::vector<double>& estimate,
-    const std::vector<int>& estimated, const std::vector<double>& lower,
-    const std::vector<double>& upper, double cut, bool follow_ridge) {
+    const std::vector<int>& estimated, const std::vector<bool>& threshold,
+    const std::vector<double>& lower, const std::vector<double>& upper,
+    const std::vector<double>& cuts, bool follow_ridge) {
   std::vector<std::pair<double, double>> intervals;
-  std::vector<bool> threshold;
-  for (int i : estimated) threshold.push_back(HasThreshold(engine, i, estimate));
   for (size_t a = 0; a < estimated.size(); ++a) {
     const int i = estimated[a];
+    const double cut = cuts[a];
     if (threshold[a]) {
       const ProfileCurve c = ExactProfile(engine, estimate, i, lower[i], upper[i]);
       intervals.push_back(c.Interval(c.values[c.ArgMax()] - cut));
@@ -92,7 +102,7 @@ std::vector<std::pair<double, double>> ConditionalIntervals(
         const ProfileCurve c = ExactProfile(engine, at, estimated[a], lower[estimated[a]],
                                             upper[estimated[a]]);
         for (size_t piece = 0; piece < c.values.size(); ++piece) {
-          if (c.values[piece] < cut) continue;
+          if (c.values[piece] < cuts[a]) continue;
           const auto [lo, hi] = c.Piece(piece);
           widened[a].first = std::min(widened[a].first, lo);
           widened[a].second = std::max(widened[a].second, hi);
@@ -113,16 +123,30 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
                                 const UncertaintyOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("uncertainty: " + why);
-  const double cut_drop = ProfileCut(options.level);
   Uncertainty u;
   std::vector<double> estimate = given_estimate;
+  // Each parameter's drop from the maximum: the chi-square one where the likelihood is
+  // smooth in it, the change-point one where it is a staircase (see the header).
+  std::vector<bool> threshold;
+  std::vector<double> drops;
+  for (const int i : estimated) {
+    threshold.push_back(HasThreshold(engine, i, estimate));
+    drops.push_back(threshold.back() && !options.wilks_for_thresholds
+                        ? ThresholdProfileCut(options.level)
+                        : ProfileCut(options.level));
+  }
   const double given_value = engine.Evaluate(estimate).log_likelihood;
   double best = given_value;
+  const auto cuts = [&] {
+    std::vector<double> c;
+    for (const double d : drops) c.push_back(best - d);
+    return c;
+  };
   bool restarts_exhausted = false;
   for (int restart = 0;; ++restart) {
     // The full profiles follow the ridges themselves: no widening needed for them.
-    u.intervals = ConditionalIntervals(engine, estimate, estimated, lower, upper,
-                                       best - cut_drop, !options.full_profile);
+    u.intervals = ConditionalIntervals(engine, estimate, estimated, threshold, lower, upper,
+                                       cuts(), !options.full_profile);
     if (!options.full_profile) break;
     // The full profiles; a higher point met on the way means the estimate was not the
     // maximum: the intervals start again from there, against its cut.
@@ -137,7 +161,7 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
     }
     for (size_t a = 0; a < estimated.size(); ++a) {
       FullProfile profile(engine, estimate, estimated, lower, upper, estimated[a], scales);
-      u.intervals[a] = FullProfileInterval(profile, u.intervals[a], best - cut_drop);
+      u.intervals[a] = FullProfileInterval(profile, u.intervals[a], best - drops[a]);
       u.profile_evaluations += profile.evaluations();
       if (profile.best_value() > better_value)
         better_value = profile.best_value(), better = profile.best_point();
@@ -168,6 +192,24 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
                    "sweeps at each point)"
                  : "conditional profile likelihood (exact for thresholds, cone pairs followed "
                    "along their ridge), the other parameters at the estimate";
+  {
+    // Which cut each parameter had.
+    std::string at_threshold, at_wilks;
+    for (size_t a = 0; a < estimated.size(); ++a) {
+      std::string& list = drops[a] != ProfileCut(options.level) ? at_threshold : at_wilks;
+      list += (list.empty() ? "" : ", ") + engine.model().observation->parameters()[estimated[a]].name;
+    }
+    char text[160];
+    if (!at_threshold.empty()) {
+      std::snprintf(text, sizeof text, "; cut %.3g nats below the maximum for ",
+                    ThresholdProfileCut(options.level));
+      u.method += text + at_threshold + " (thresholds: change-point limit)";
+    }
+    if (!at_wilks.empty()) {
+      std::snprintf(text, sizeof text, "; cut %.3g nats for ", ProfileCut(options.level));
+      u.method += text + at_wilks + " (Wilks)";
+    }
+  }
   if (restarts_exhausted)
     u.method += "; the last profiles met a higher point, reported as the estimate, after "
                 "max_restarts = " + std::to_string(options.max_restarts) +
@@ -177,63 +219,66 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   u.correlation.assign(all, std::vector<double>(all, kNaN));
   u.standard_errors.assign(all, kNaN);
   u.sandwich_standard_errors.assign(all, kNaN);
-  // A parameter estimated on a bound of its box (p_obs = 1 from data without a missed
-  // detection) is not at a maximum there: the likelihood still rises through the bound,
-  // so the curvature says nothing and its gradient swamps the others' block. The
-  // Hessian is taken over the others; its profile interval is what it has.
+  // The Hessian is taken over the smooth parameters only. A threshold parameter has
+  // none: the likelihood is a staircase along it, and its estimate converges at rate n,
+  // not sqrt(n), so holding it at the estimate changes nothing in the others'
+  // asymptotic covariance. A parameter estimated on a bound of its box (p_obs = 1 from
+  // data without a missed detection) is not at a maximum there: the likelihood still
+  // rises through the bound, so it is left out too; its profile interval is what it has.
+  const auto& specs = engine.model().observation->parameters();
   std::vector<size_t> free;  // indices into `estimated`
-  std::string on_bound;
+  std::string staircase, on_bound;
+  const auto add = [](std::string& list, const std::string& name) {
+    list += (list.empty() ? "" : ", ") + name;
+  };
   for (size_t a = 0; a < all; ++a) {
     const int j = estimated[a];
-    if (estimate[j] <= lower[j] || estimate[j] >= upper[j])
-      on_bound += (on_bound.empty() ? "" : ", ") + engine.model().observation->parameters()[j].name;
+    if (threshold[a])
+      add(staircase, specs[j].name);
+    else if (estimate[j] <= lower[j] || estimate[j] >= upper[j])
+      add(on_bound, specs[j].name);
     else
       free.push_back(a);
   }
+  std::string without;
+  if (!staircase.empty()) without += "; none for " + staircase + " (a staircase: see their intervals)";
+  if (!on_bound.empty()) without += "; none for " + on_bound + " (estimated on a bound of its box)";
   const size_t k = free.size();
-  if (k == 0) {
-    u.method += "; no Hessian: every estimated parameter is on a bound of its box";
+  std::vector<int> coordinates;
+  std::vector<double> steps;
+  for (const size_t a : free) {
+    const int j = estimated[a];
+    const double half = 0.5 * (u.intervals[a].second - u.intervals[a].first);
+    const double room = std::min(estimate[j] - lower[j], upper[j] - estimate[j]);
+    coordinates.push_back(j);
+    steps.push_back(std::min(kCurvatureStep * half, kInsideBox * room));
+  }
+  bool usable = k > 0;
+  for (const double h : steps) usable = usable && h > 0.0;
+  if (!usable) {
+    u.method += "; no standard errors" + without;
     return u;
   }
-  try {
-    const SmoothedLikelihood smooth(engine);
-    Eigen::MatrixXd H(k, k);
-    for (size_t b = 0; b < k; ++b) {
-      const int j = estimated[free[b]];
-      const double h = 1e-4 * (upper[j] - lower[j]);
-      std::vector<double> plus = estimate, minus = estimate;
-      plus[j] = std::min(estimate[j] + h, upper[j]);
-      minus[j] = std::max(estimate[j] - h, lower[j]);
-      const auto gp = smooth.Evaluate(plus, options.temperature).gradient;
-      const auto gm = smooth.Evaluate(minus, options.temperature).gradient;
-      for (size_t a = 0; a < k; ++a)
-        H(a, b) = (gp[estimated[free[a]]] - gm[estimated[free[a]]]) / (plus[j] - minus[j]);
-    }
-    H = 0.5 * (H + H.transpose()).eval();
-    const Eigen::MatrixXd cov = (-H).inverse();
-    for (size_t a = 0; a < k; ++a)
-      for (size_t b = 0; b < k; ++b)
-        u.correlation[free[a]][free[b]] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
-    // Sandwich: H^-1 B H^-1, B the outer products of the per-trajectory scores.
-    const SmoothedValue at = smooth.Evaluate(estimate, options.temperature, true);
-    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(k, k);
-    for (const std::vector<double>& g : at.per_trajectory) {
-      Eigen::VectorXd sc(k);
-      for (size_t a = 0; a < k; ++a) sc(a) = g[estimated[free[a]]];
-      B += sc * sc.transpose();
-    }
-    const Eigen::MatrixXd sandwich = cov * B * cov;
-    for (size_t a = 0; a < k; ++a) {
-      u.standard_errors[free[a]] = std::sqrt(cov(a, a));
-      u.sandwich_standard_errors[free[a]] = std::sqrt(sandwich(a, a));
-    }
-    u.method += "; correlation from the smoothed Hessian at temperature " +
-                std::to_string(options.temperature);
-    if (!on_bound.empty())
-      u.method += ", without " + on_bound + " (estimated on a bound of its box)";
-  } catch (const std::invalid_argument&) {
-    u.method += "; no correlation (the observation space has no smooth form)";
+  const LocalCurvature curvature = CurvatureByDifferences(
+      [&engine](const std::vector<double>& p) { return engine.Evaluate(p).per_trajectory; },
+      estimate, coordinates, steps);
+  u.curvature_evaluations = curvature.evaluations;
+  const Eigen::MatrixXd minus_h = -curvature.hessian;
+  if (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(minus_h).eigenvalues().minCoeff() <= 0.0) {
+    u.method += "; no standard errors: the likelihood is not concave at the estimate" + without;
+    return u;
   }
+  const Eigen::MatrixXd cov = minus_h.inverse();
+  // Sandwich: H^-1 B H^-1, B the spread of the per-trajectory scores.
+  const Eigen::MatrixXd sandwich = cov * curvature.score_outer * cov;
+  for (size_t a = 0; a < k; ++a) {
+    u.standard_errors[free[a]] = std::sqrt(cov(a, a));
+    u.sandwich_standard_errors[free[a]] = std::sqrt(sandwich(a, a));
+    for (size_t b = 0; b < k; ++b)
+      u.correlation[free[a]][free[b]] = cov(a, b) / std::sqrt(cov(a, a) * cov(b, b));
+  }
+  u.method += "; standard errors and correlation from the Hessian of the likelihood (central "
+              "differences at steps of a quarter of each interval)" + without;
   return u;
 }
 

@@ -69,18 +69,31 @@ void ExpectIntervalsAndCorrelation(const FitResult& fit) {
     EXPECT_GE(lo, bounds.first);
     EXPECT_LE(hi, bounds.second);
   }
+  // Correlation and standard errors for the smooth parameter (p_obs) only: the cone's
+  // thresholds have a staircase likelihood, no Hessian (NaN).
+  const auto smooth = [&](size_t a) { return fit.estimated[a] == "p_obs"; };
   ASSERT_EQ(e.correlation.size(), n) << report;
+  ASSERT_EQ(e.standard_errors.size(), n) << report;
   for (size_t a = 0; a < n; ++a) {
     ASSERT_EQ(e.correlation[a].size(), n);
-    EXPECT_NEAR(e.correlation[a][a], 1.0, kUnitDiagonalTolerance) << fit.estimated[a] << "; " << report;
     for (size_t b = 0; b < n; ++b) {
-      EXPECT_TRUE(std::isfinite(e.correlation[a][b])) << a << ", " << b;
-      EXPECT_LE(std::abs(e.correlation[a][b]), 1.0 + kUnitDiagonalTolerance) << a << ", " << b;
-      EXPECT_NEAR(e.correlation[a][b], e.correlation[b][a], kUnitDiagonalTolerance);
+      if (smooth(a) && smooth(b)) {
+        EXPECT_LE(std::abs(e.correlation[a][b]), 1.0 + kUnitDiagonalTolerance) << a << ", " << b;
+      } else {
+        EXPECT_TRUE(std::isnan(e.correlation[a][b])) << a << ", " << b;
+      }
+    }
+    if (smooth(a)) {
+      EXPECT_NEAR(e.correlation[a][a], 1.0, kUnitDiagonalTolerance) << report;
+      EXPECT_GT(e.standard_errors[a], 0.0) << report;
+      EXPECT_GT(e.sandwich_standard_errors[a], 0.0) << report;
+    } else {
+      EXPECT_TRUE(std::isnan(e.standard_errors[a])) << fit.estimated[a];
     }
   }
   EXPECT_FALSE(e.interval_method.empty());
   EXPECT_THAT(e.interval_method, HasSubstr("profile likelihood"));
+  EXPECT_THAT(e.interval_method, HasSubstr("none for r_obs, theta_obs (a staircase"));
 }
 
 TEST(FitUncertaintyTest, TwoParameterFitHasIntervalsAndCorrelation) {

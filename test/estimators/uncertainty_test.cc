@@ -6,11 +6,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <random>
 
 #include "estimators/observation_fit.h"
+#include "inference/profile_likelihood.h"
 #include "models/agent_model.h"
 #include "test/inference/small_paper_dataset.h"
 
@@ -27,6 +30,19 @@ TEST(ProfileCutTest, MatchesChiSquareQuantiles) {
   EXPECT_NEAR(ProfileCut(0.99), 6.634896601021214 / 2.0, 1e-9);
 }
 
+// The threshold cut: by hand, and the quantile of max(E1, E2) by brute force.
+TEST(ProfileCutTest, TheThresholdCutIsTheChangePointQuantile) {
+  EXPECT_NEAR(ThresholdProfileCut(0.95), 3.6761383470778695, 1e-12);
+  EXPECT_NEAR(ThresholdProfileCut(0.99), 5.2958079391204285, 1e-12);
+  std::mt19937_64 random(1);
+  std::exponential_distribution<double> e(1.0);
+  constexpr int kDraws = 1000000;
+  int below = 0;
+  for (int i = 0; i < kDraws; ++i) below += std::max(e(random), e(random)) <= ThresholdProfileCut(0.95);
+  // Binomial standard error 0.00022.
+  EXPECT_NEAR(static_cast<double>(below) / kDraws, 0.95, 0.001);
+}
+
 TEST(UncertaintyTest, RejectsBadOptions) {
   UncertaintyOptions o;
   o.level = 1.5;
@@ -37,8 +53,8 @@ TEST(UncertaintyTest, RejectsBadOptions) {
 
 // At p_obs = 1 (data in which nothing inside the cone was missed) p_obs is estimated
 // on its bound, where the likelihood still rises: it gets no Hessian standard error,
-// and the others' are those of the same fit with p_obs held at 1, the independent
-// check (before, its gradient through the bound made every one of them NaN).
+// nor do the cone's thresholds; the method names both reasons (before, p_obs's
+// gradient through the bound made every standard error NaN without a word).
 TEST(UncertaintyTest, AParameterOnItsBoundIsLeftOutOfTheHessian) {
   const AgentModel model = PaperAgentModel();
   const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 1.0,
@@ -58,16 +74,107 @@ TEST(UncertaintyTest, AParameterOnItsBoundIsLeftOutOfTheHessian) {
   const std::vector<double>& estimate = fit.estimate.params;
   ASSERT_EQ(estimate[2], 1.0) << fit.estimate.summary.message;
   const Uncertainty joint = EstimateUncertainty(engine, estimate, {0, 1, 2}, lower, upper, {});
-  const Uncertainty held = EstimateUncertainty(engine, estimate, {0, 1}, lower, upper, {});
-  EXPECT_THAT(joint.method, ::testing::HasSubstr("without p_obs"));
-  for (int k = 0; k < 2; ++k) {
-    EXPECT_TRUE(std::isfinite(joint.standard_errors[k]) && joint.standard_errors[k] > 0) << k;
-    EXPECT_DOUBLE_EQ(joint.standard_errors[k], held.standard_errors[k]) << k;
-    EXPECT_DOUBLE_EQ(joint.sandwich_standard_errors[k], held.sandwich_standard_errors[k]) << k;
+  EXPECT_THAT(joint.method, ::testing::HasSubstr("none for p_obs (estimated on a bound"));
+  EXPECT_THAT(joint.method, ::testing::HasSubstr("none for r_obs, theta_obs (a staircase"));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(std::isnan(joint.standard_errors[k])) << k;
+    EXPECT_TRUE(std::isnan(joint.correlation[k][k])) << k;
   }
-  EXPECT_TRUE(std::isnan(joint.standard_errors[2]));
-  EXPECT_TRUE(std::isnan(joint.correlation[0][2]));
-  EXPECT_DOUBLE_EQ(joint.correlation[0][1], held.correlation[0][1]);
+  EXPECT_EQ(joint.curvature_evaluations, 0);
+}
+
+// A threshold's interval is cut at the change-point limit, 3.68 nats below the
+// maximum: by brute force over a grid of r_obs (theta_obs, p_obs fixed), every point
+// outside the interval is below that cut and the pieces just inside its ends are at or
+// above it; it contains the interval cut at Wilks's 1.92 nats, and is wider.
+TEST(UncertaintyTest, AThresholdIntervalEndsWhereTheLikelihoodFallsByTheChangePointCut) {
+  const AgentModel model = PaperAgentModel();
+  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
+                                                .trajectories = 4, .max_steps = 1500, .seed = 3});
+  const std::vector<double> lower = {40.0, 0.5, 0.6}, upper = {50.0, 0.5, 0.6};
+  LikelihoodOptions likelihood;
+  likelihood.threads = 1;
+  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+  std::vector<double> estimate = {45.0, 0.5, 0.6};
+  const ProfileCurve curve = ExactProfile(engine, estimate, 0, lower[0], upper[0]);
+  const auto [piece_lo, piece_hi] = curve.Piece(curve.ArgMax());
+  estimate[0] = 0.5 * (piece_lo + piece_hi);
+  const double best = engine.Evaluate(estimate).log_likelihood;
+  const Uncertainty u = EstimateUncertainty(engine, estimate, {0}, lower, upper, {});
+  UncertaintyOptions wilks;
+  wilks.wilks_for_thresholds = true;
+  const Uncertainty w = EstimateUncertainty(engine, estimate, {0}, lower, upper, wilks);
+  ASSERT_TRUE(u.improved_estimate.empty());
+  const auto [lo, hi] = u.intervals[0];
+  const double cut = best - ThresholdProfileCut(0.95);
+  const auto at = [&](double r) { return engine.Evaluate(std::vector<double>{r, 0.5, 0.6}).log_likelihood; };
+  ASSERT_GT(lo, lower[0]);
+  ASSERT_LT(hi, upper[0]);
+  const double inside = 1e-7 * (hi - lo);
+  EXPECT_GE(at(lo + inside), cut);
+  EXPECT_GE(at(hi - inside), cut);
+  constexpr int kGrid = 4000;
+  for (int g = 0; g <= kGrid; ++g) {
+    const double r = lower[0] + (upper[0] - lower[0]) * g / kGrid;
+    if (r < lo || r > hi) {
+      EXPECT_LT(at(r), cut) << "r_obs = " << r;
+    }
+  }
+  EXPECT_LE(lo, w.intervals[0].first);
+  EXPECT_GE(hi, w.intervals[0].second);
+  EXPECT_GT(hi - lo, w.intervals[0].second - w.intervals[0].first);
+  EXPECT_THAT(u.method, ::testing::HasSubstr("cut 3.68 nats below the maximum for r_obs"));
+  EXPECT_THAT(w.method, ::testing::HasSubstr("cut 1.92 nats for r_obs (Wilks)"));
+}
+
+// The smooth p_obs: its standard error is 1 / sqrt(-f'') and its sandwich form
+// sqrt(B) / -f'', with f'' and the per-trajectory scores of B by brute force (central
+// differences at a step a hundredth of the interval's); neither depends on the box of
+// the engine (the uncertainty windows of observation_fit.cc are such boxes).
+TEST(UncertaintyTest, TheStandardErrorOfASmoothParameterIsItsCurvaturesAndNotTheBoxs) {
+  const AgentModel model = PaperAgentModel();
+  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
+                                                .trajectories = 4, .max_steps = 1500, .seed = 4});
+  const std::vector<double> lower = {45.0, 0.5, 0.05}, upper = {45.0, 0.5, 1.0};
+  LikelihoodOptions likelihood;
+  likelihood.threads = 1;
+  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+  FitOptions options;
+  options.estimator = "profile";
+  options.parameters = {"p_obs"};
+  options.bounds = {{"p_obs", {lower[2], upper[2]}}};
+  options.likelihood = likelihood;
+  options.uncertainty = false;
+  const std::vector<double> estimate = FitObservationModel(data, model, options).estimate.params;
+  const Uncertainty u = EstimateUncertainty(engine, estimate, {2}, lower, upper, {});
+  ASSERT_TRUE(u.improved_estimate.empty());
+  const double h = 0.01 * (u.intervals[0].second - u.intervals[0].first);
+  const auto at = [&](double p) {
+    return engine.Evaluate(std::vector<double>{45.0, 0.5, p});
+  };
+  const LikelihoodResult plus = at(estimate[2] + h), minus = at(estimate[2] - h),
+                         centre = at(estimate[2]);
+  const double curvature =
+      (plus.log_likelihood - 2.0 * centre.log_likelihood + minus.log_likelihood) / (h * h);
+  std::vector<double> scores;
+  double mean = 0.0;
+  for (size_t t = 0; t < plus.per_trajectory.size(); ++t) {
+    scores.push_back((plus.per_trajectory[t] - minus.per_trajectory[t]) / (2.0 * h));
+    mean += scores.back() / static_cast<double>(plus.per_trajectory.size());
+  }
+  double spread = 0.0;
+  for (const double s : scores) spread += (s - mean) * (s - mean);
+  EXPECT_NEAR(u.standard_errors[0], 1.0 / std::sqrt(-curvature), 0.02 * u.standard_errors[0]);
+  EXPECT_NEAR(u.sandwich_standard_errors[0], std::sqrt(spread) / -curvature,
+              0.02 * u.sandwich_standard_errors[0]);
+  EXPECT_DOUBLE_EQ(u.correlation[0][0], 1.0);
+  EXPECT_EQ(u.curvature_evaluations, 3);
+  // A narrower box around the estimate, as the uncertainty windows use: the same.
+  const std::vector<double> narrow_lower = {45.0, 0.5, estimate[2] - 0.2},
+                            narrow_upper = {45.0, 0.5, estimate[2] + 0.2};
+  const TrajectoryLikelihood narrow = engine.Restricted(narrow_lower, narrow_upper);
+  const Uncertainty n = EstimateUncertainty(narrow, estimate, {2}, narrow_lower, narrow_upper, {});
+  EXPECT_NEAR(n.standard_errors[0], u.standard_errors[0], 1e-9 * u.standard_errors[0]);
 }
 
 // Over 50 seeded datasets, the 95% intervals of a joint (r_obs, theta_obs, p_obs) fit
@@ -113,11 +220,10 @@ TEST(UncertaintyTest, IntervalsCoverTheTruth) {
         EXPECT_TRUE(in) << "seed " << seed << ", parameter " << k;
       }
     }
-    for (int a = 0; a < 3; ++a) {
-      EXPECT_NEAR(fit.estimate.correlation[a][a], 1.0, 1e-12);
-      EXPECT_GT(fit.estimate.standard_errors[a], 0.0);
-      EXPECT_GT(fit.estimate.sandwich_standard_errors[a], 0.0);
-    }
+    // Standard errors for the smooth p_obs only (the cone's are a staircase).
+    EXPECT_NEAR(fit.estimate.correlation[2][2], 1.0, 1e-12);
+    EXPECT_GT(fit.estimate.standard_errors[2], 0.0);
+    EXPECT_GT(fit.estimate.sandwich_standard_errors[2], 0.0);
   }
   for (int k = 0; k < 3; ++k) {
     std::cout << "coverage of " << k << ": " << covered[k] << " / " << kDatasets << "\n";

@@ -231,10 +231,17 @@ TEST_F(CliTest, EstimateReportsIntervalsAndCorrelation) {
     ASSERT_EQ(interval.size(), 2u) << name;
     EXPECT_LE(interval[0].get<double>(), j["estimate"][name].get<double>()) << name;
     EXPECT_GE(interval[1].get<double>(), j["estimate"][name].get<double>()) << name;
-    EXPECT_DOUBLE_EQ(j["correlation"][name][name].get<double>(), 1.0) << name;
-    EXPECT_GT(j["standard_error_hessian"][name].get<double>(), 0.0) << name;
-    EXPECT_GT(j["standard_error_sandwich"][name].get<double>(), 0.0) << name;
   }
+  // Standard errors and correlation from the Hessian for the smooth p_obs; none for the
+  // cone's thresholds, whose likelihood is a staircase (null, and the method says so).
+  EXPECT_DOUBLE_EQ(j["correlation"]["p_obs"]["p_obs"].get<double>(), 1.0);
+  EXPECT_GT(j["standard_error_hessian"]["p_obs"].get<double>(), 0.0);
+  EXPECT_GT(j["standard_error_sandwich"]["p_obs"].get<double>(), 0.0);
+  for (const char* name : {"r_obs", "theta_obs"}) {
+    EXPECT_TRUE(j["standard_error_hessian"][name].is_null()) << name;
+    EXPECT_TRUE(j["correlation"][name]["p_obs"].is_null()) << name;
+  }
+  EXPECT_THAT(j["interval_method"].get<std::string>(), HasSubstr("none for r_obs, theta_obs"));
   EXPECT_GE(j["profile_improvement"].get<double>(), 0.0);
 }
 
@@ -273,6 +280,12 @@ TEST_F(CliTest, EstimateBootstrapGivesIntervalsAroundTheEstimate) {
     EXPECT_LE(interval[0].get<double>(), j["estimate"][name].get<double>()) << name;
     EXPECT_GE(interval[1].get<double>(), j["estimate"][name].get<double>()) << name;
     EXPECT_GE(j["bootstrap_standard_errors"][name].get<double>(), 0.0) << name;
+    for (const char* other : {"r_obs", "theta_obs", "p_obs"}) {
+      const auto& c = j["bootstrap_correlation"][name][other];
+      if (c.is_null()) continue;  // a parameter no replicate moved
+      EXPECT_LE(std::abs(c.get<double>()), 1.0 + 1e-12) << name << ", " << other;
+      EXPECT_EQ(c, j["bootstrap_correlation"][other][name]);
+    }
   }
   EXPECT_EQ(j["bootstrap"]["replicates"], 20);
   EXPECT_EQ(j["bootstrap"]["seed"], 1);
