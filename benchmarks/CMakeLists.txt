@@ -16,3 +16,7 @@ target_link_libraries(diffusion_policy_benchmark PRIVATE glimpse_policy_training
 # size, and a trained model's per-decision error against it (a Markdown table).
 add_executable(imitation_error_budget imitation_error_budget.cc)
 target_link_libraries(imitation_error_budget PRIVATE glimpse_inference CLI11::CLI11)
+
+# How often the 95% intervals cover the truth over seeded datasets (a Markdown table).
+add_executable(interval_coverage interval_coverage.cc)
+target_link_libraries(interval_coverage PRIVATE glimpse_estimators CLI11::CLI11)
