@@ -126,12 +126,16 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   Uncertainty u;
   std::vector<double> estimate = given_estimate;
   // Each parameter's drop from the maximum: the chi-square one where the likelihood is
-  // smooth in it, the change-point one where it is a staircase (see the header).
-  std::vector<bool> threshold;
+  // smooth in it, the change-point one where it is a staircase (see the header): a
+  // parameter declared a threshold, or one the space gives membership thresholds for
+  // (`exact`: its conditional interval then comes from the exact profile).
+  const auto& specs = engine.model().observation->parameters();
+  std::vector<bool> exact, staircase;
   std::vector<double> drops;
   for (const int i : estimated) {
-    threshold.push_back(HasThreshold(engine, i, estimate));
-    drops.push_back(threshold.back() && !options.wilks_for_thresholds
+    exact.push_back(HasThreshold(engine, i, estimate));
+    staircase.push_back(exact.back() || specs[i].kind == ParameterKind::kThreshold);
+    drops.push_back(staircase.back() && !options.wilks_for_thresholds
                         ? ThresholdProfileCut(options.level)
                         : ProfileCut(options.level));
   }
@@ -145,7 +149,7 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   bool restarts_exhausted = false;
   for (int restart = 0;; ++restart) {
     // The full profiles follow the ridges themselves: no widening needed for them.
-    u.intervals = ConditionalIntervals(engine, estimate, estimated, threshold, lower, upper,
+    u.intervals = ConditionalIntervals(engine, estimate, estimated, exact, lower, upper,
                                        cuts(), !options.full_profile);
     if (!options.full_profile) break;
     // The full profiles; a higher point met on the way means the estimate was not the
@@ -197,7 +201,7 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
     std::string at_threshold, at_wilks;
     for (size_t a = 0; a < estimated.size(); ++a) {
       std::string& list = drops[a] != ProfileCut(options.level) ? at_threshold : at_wilks;
-      list += (list.empty() ? "" : ", ") + engine.model().observation->parameters()[estimated[a]].name;
+      list += (list.empty() ? "" : ", ") + specs[estimated[a]].name;
     }
     char text[160];
     if (!at_threshold.empty()) {
@@ -225,23 +229,22 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   // asymptotic covariance. A parameter estimated on a bound of its box (p_obs = 1 from
   // data without a missed detection) is not at a maximum there: the likelihood still
   // rises through the bound, so it is left out too; its profile interval is what it has.
-  const auto& specs = engine.model().observation->parameters();
   std::vector<size_t> free;  // indices into `estimated`
-  std::string staircase, on_bound;
+  std::string stairs, on_bound;
   const auto add = [](std::string& list, const std::string& name) {
     list += (list.empty() ? "" : ", ") + name;
   };
   for (size_t a = 0; a < all; ++a) {
     const int j = estimated[a];
-    if (threshold[a])
-      add(staircase, specs[j].name);
+    if (staircase[a])
+      add(stairs, specs[j].name);
     else if (estimate[j] <= lower[j] || estimate[j] >= upper[j])
       add(on_bound, specs[j].name);
     else
       free.push_back(a);
   }
   std::string without;
-  if (!staircase.empty()) without += "; none for " + staircase + " (a staircase: see their intervals)";
+  if (!stairs.empty()) without += "; none for " + stairs + " (a staircase: see their intervals)";
   if (!on_bound.empty()) without += "; none for " + on_bound + " (estimated on a bound of its box)";
   const size_t k = free.size();
   std::vector<int> coordinates;

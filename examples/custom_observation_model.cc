@@ -13,6 +13,7 @@
 // that the recipe works.
 //
 //   build/examples/custom_observation_model [trajectories]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -33,8 +34,10 @@ using glimpse::SensedObstacle;
 class FadingCone final : public glimpse::ObservationSpace {
  public:
   std::vector<glimpse::ParameterSpec> parameters() const override {
-    return {{"r_obs", 10.0, 125.0, "range, world units"},
-            {"theta_obs", 0.1, 1.25, "half-angle, radians"},
+    // r_obs and theta_obs move the edge of the weight's support: the likelihood is a
+    // staircase along them, which their intervals and standard errors must know.
+    return {{"r_obs", 10.0, 125.0, "range, world units", glimpse::ParameterKind::kThreshold},
+            {"theta_obs", 0.1, 1.25, "half-angle, radians", glimpse::ParameterKind::kThreshold},
             {"decay", 10.0, 400.0, "distance over which detection falls by e"}};
   }
 
@@ -105,13 +108,27 @@ int main(int argc, char** argv) {
   fit_options.estimator_options.seed = 5;
   const glimpse::FitResult fit = glimpse::FitObservationModel(data, model, fit_options);
 
-  std::printf("%-10s %10s %12s %9s\n", "parameter", "truth", "estimate", "error");
+  // Every fit carries 95% intervals; the smooth decay also gets a standard error from
+  // the likelihood's curvature, the cone's thresholds none (their likelihood is a
+  // staircase: estimators/uncertainty.h).
+  std::printf("%-10s %10s %12s %9s   %-26s %s\n", "parameter", "truth", "estimate", "error",
+              "95% interval", "std. error");
   for (size_t i = 0; i < fit.names.size(); ++i) {
     const double truth = fit.truth.at(fit.names[i]), e = fit.estimate.params[i];
-    std::printf("%-10s %10.4f %12.4f %+8.3f%%\n", fit.names[i].c_str(), truth, e,
-                100.0 * (e - truth) / truth);
+    const auto k = std::find(fit.estimated.begin(), fit.estimated.end(), fit.names[i]) -
+                   fit.estimated.begin();
+    char interval[64] = "(fixed)", se[32] = "-";
+    if (k < static_cast<long>(fit.estimate.intervals.size())) {
+      std::snprintf(interval, sizeof interval, "[%.6g, %.6g]", fit.estimate.intervals[k].first,
+                    fit.estimate.intervals[k].second);
+      if (std::isfinite(fit.estimate.standard_errors[k]))
+        std::snprintf(se, sizeof se, "%.3g", fit.estimate.standard_errors[k]);
+    }
+    std::printf("%-10s %10.4f %12.4f %+8.3f%%   %-26s %s\n", fit.names[i].c_str(), truth, e,
+                100.0 * (e - truth) / truth, interval, se);
   }
-  std::printf("%s\n", fit.estimate.summary.BriefReport().c_str());
+  std::printf("%s\n%s\n", fit.estimate.summary.BriefReport().c_str(),
+              fit.estimate.interval_method.c_str());
   for (int i : {0, 1})
     if (std::abs(fit.estimate.params[i] / fit.truth.at(fit.names[i]) - 1.0) > 0.01) return 1;
   return 0;

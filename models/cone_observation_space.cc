@@ -64,8 +64,8 @@ std::vector<ParameterSpec> ConeObservationSpace::parameters() const {
   // Default search box: wide enough for every paper scenario and the range
   // r_obs in [15, 120], theta_obs in [0.15, 1.2] with a margin; the engine's cost grows
   // with the widest cone, so a user who knows more should narrow it.
-  return {{"r_obs", 10.0, 125.0, "range of the cone, world units"},
-          {"theta_obs", 0.1, 1.25, "half-angle of the cone, radians"}};
+  return {{"r_obs", 10.0, 125.0, "range of the cone, world units", ParameterKind::kThreshold},
+          {"theta_obs", 0.1, 1.25, "half-angle of the cone, radians", ParameterKind::kThreshold}};
 }
 
 bool ConeObservationSpace::MayIntersect(const SensedObstacle& obstacle,

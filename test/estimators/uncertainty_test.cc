@@ -15,6 +15,7 @@
 #include "estimators/observation_fit.h"
 #include "inference/profile_likelihood.h"
 #include "models/agent_model.h"
+#include "models/cone_observation_space.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
@@ -175,6 +176,68 @@ TEST(UncertaintyTest, TheStandardErrorOfASmoothParameterIsItsCurvaturesAndNotThe
   const TrajectoryLikelihood narrow = engine.Restricted(narrow_lower, narrow_upper);
   const Uncertainty n = EstimateUncertainty(narrow, estimate, {2}, narrow_lower, narrow_upper, {});
   EXPECT_NEAR(n.standard_errors[0], u.standard_errors[0], 1e-9 * u.standard_errors[0]);
+}
+
+// The cone as a user might write it: the same weights, no MembershipThreshold (so no
+// exact profile), with r_obs and theta_obs declared thresholds or not.
+class PlainCone final : public ObservationSpace {
+ public:
+  explicit PlainCone(bool declared) : declared_(declared) {}
+  std::vector<ParameterSpec> parameters() const override {
+    std::vector<ParameterSpec> specs = cone_.parameters();
+    for (ParameterSpec& s : specs) s.kind = declared_ ? ParameterKind::kThreshold : ParameterKind::kSmooth;
+    return specs;
+  }
+  bool MayIntersect(const SensedObstacle& o, std::span<const double> lower,
+                    std::span<const double> upper) const override {
+    return cone_.MayIntersect(o, lower, upper);
+  }
+  double Reach(std::span<const double> upper) const override { return cone_.Reach(upper); }
+  std::unique_ptr<Membership> Bind(std::span<const double> p) const override { return cone_.Bind(p); }
+  std::string name() const override { return "plain-cone"; }
+
+ private:
+  ConeObservationSpace cone_;
+  bool declared_;
+};
+
+// A parameter the space declares a threshold is treated as one without an exact
+// profile: the change-point cut, no standard error, the same interval as the exact
+// cone's to the bisection's resolution; undeclared, it gets Wilks's cut and a
+// difference-quotient "standard error" of the staircase.
+TEST(UncertaintyTest, AThresholdDeclaredByTheSpaceIsTreatedAsOne) {
+  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
+                                                .trajectories = 4, .max_steps = 1500, .seed = 5});
+  const std::vector<double> lower = {40.0, 0.5, 0.3}, upper = {50.0, 0.5, 0.9};
+  LikelihoodOptions likelihood;
+  likelihood.threads = 1;
+  const AgentModel paper = PaperAgentModel();
+  const TrajectoryLikelihood exact(data, paper, lower, upper, likelihood);
+  FitOptions options;
+  options.estimator = "profile";
+  options.parameters = {"r_obs", "p_obs"};
+  options.bounds = {{"r_obs", {lower[0], upper[0]}}, {"p_obs", {lower[2], upper[2]}}};
+  options.likelihood = likelihood;
+  options.uncertainty = false;
+  const std::vector<double> estimate = FitObservationModel(data, paper, options).estimate.params;
+  const Uncertainty reference = EstimateUncertainty(exact, estimate, {0, 2}, lower, upper, {});
+  for (const bool declared : {true, false}) {
+    AgentModel model = paper;
+    model.observation = std::make_shared<ObservationModel>(std::make_shared<PlainCone>(declared));
+    const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+    ASSERT_FALSE(HasThreshold(engine, 0, estimate));
+    const Uncertainty u = EstimateUncertainty(engine, estimate, {0, 2}, lower, upper, {});
+    EXPECT_TRUE(std::isfinite(u.standard_errors[1])) << declared;
+    if (declared) {
+      EXPECT_THAT(u.method, ::testing::HasSubstr("cut 3.68 nats below the maximum for r_obs"));
+      EXPECT_TRUE(std::isnan(u.standard_errors[0]));
+      EXPECT_NEAR(u.intervals[0].first, reference.intervals[0].first, 1e-3);
+      EXPECT_NEAR(u.intervals[0].second, reference.intervals[0].second, 1e-3);
+    } else {
+      EXPECT_THAT(u.method, ::testing::HasSubstr("cut 1.92 nats for r_obs, p_obs (Wilks)"));
+      EXPECT_TRUE(std::isfinite(u.standard_errors[0]));
+    }
+  }
 }
 
 // Over 50 seeded datasets, the 95% intervals of a joint (r_obs, theta_obs, p_obs) fit
