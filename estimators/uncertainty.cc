@@ -130,6 +130,9 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   // parameter declared a threshold, or one the space gives membership thresholds for
   // (`exact`: its conditional interval then comes from the exact profile).
   const auto& specs = engine.model().observation->parameters();
+  const auto add = [](std::string& list, const std::string& name) {
+    list += (list.empty() ? "" : ", ") + name;
+  };
   std::vector<bool> exact, staircase;
   std::vector<double> drops;
   for (const int i : estimated) {
@@ -199,10 +202,9 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   {
     // Which cut each parameter had.
     std::string at_threshold, at_wilks;
-    for (size_t a = 0; a < estimated.size(); ++a) {
-      std::string& list = drops[a] != ProfileCut(options.level) ? at_threshold : at_wilks;
-      list += (list.empty() ? "" : ", ") + specs[estimated[a]].name;
-    }
+    for (size_t a = 0; a < estimated.size(); ++a)
+      add(staircase[a] && !options.wilks_for_thresholds ? at_threshold : at_wilks,
+          specs[estimated[a]].name);
     char text[160];
     if (!at_threshold.empty()) {
       std::snprintf(text, sizeof text, "; cut %.3g nats below the maximum for ",
@@ -231,9 +233,6 @@ Uncertainty EstimateUncertainty(const TrajectoryLikelihood& engine,
   // rises through the bound, so it is left out too; its profile interval is what it has.
   std::vector<size_t> free;  // indices into `estimated`
   std::string stairs, on_bound;
-  const auto add = [](std::string& list, const std::string& name) {
-    list += (list.empty() ? "" : ", ") + name;
-  };
   for (size_t a = 0; a < all; ++a) {
     const int j = estimated[a];
     if (staircase[a])

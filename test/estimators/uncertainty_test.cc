@@ -26,6 +26,37 @@ constexpr double kRequiredCoverage = 0.90;
 // Two evaluations of one log-likelihood on engines with different boxes (nats).
 constexpr double kSameValueTolerance = 1e-6;
 
+// Four trajectories of a (45, 0.5, p_obs) cone.
+std::shared_ptr<const Dataset> SmallData(double p_obs, uint64_t seed) {
+  return testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = p_obs,
+                                     .trajectories = 4, .max_steps = 1500, .seed = seed});
+}
+
+LikelihoodOptions OneThread() {
+  LikelihoodOptions likelihood;
+  likelihood.threads = 1;
+  return likelihood;
+}
+
+// The exact profile estimator's maximum of `parameters` over [lower, upper] (the
+// others at the data's truth), without intervals.
+std::vector<double> ProfileMaximum(std::shared_ptr<const Dataset> data,
+                                   const std::vector<std::string>& parameters,
+                                   const std::vector<double>& lower,
+                                   const std::vector<double>& upper) {
+  const AgentModel model = PaperAgentModel();
+  FitOptions options;
+  options.estimator = "profile";
+  options.parameters = parameters;
+  for (const std::string& name : parameters) {
+    const int i = FindParameter(model.observation->parameters(), name);
+    options.bounds[name] = {lower[i], upper[i]};
+  }
+  options.likelihood = OneThread();
+  options.uncertainty = false;
+  return FitObservationModel(data, model, options).estimate.params;
+}
+
 TEST(ProfileCutTest, MatchesChiSquareQuantiles) {
   EXPECT_NEAR(ProfileCut(0.95), 3.841458820694124 / 2.0, 1e-9);
   EXPECT_NEAR(ProfileCut(0.99), 6.634896601021214 / 2.0, 1e-9);
@@ -57,23 +88,12 @@ TEST(UncertaintyTest, RejectsBadOptions) {
 // nor do the cone's thresholds; the method names both reasons (before, p_obs's
 // gradient through the bound made every standard error NaN without a word).
 TEST(UncertaintyTest, AParameterOnItsBoundIsLeftOutOfTheHessian) {
-  const AgentModel model = PaperAgentModel();
-  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 1.0,
-                                                .trajectories = 4, .max_steps = 1500, .seed = 2});
+  const auto data = SmallData(1.0, 2);
   const std::vector<double> lower = {20.0, 0.25, 0.3}, upper = {90.0, 1.0, 1.0};
-  LikelihoodOptions likelihood;
-  likelihood.threads = 1;
-  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
-  FitOptions options;
-  options.estimator = "profile";
-  options.parameters = {"r_obs", "theta_obs", "p_obs"};
-  options.bounds = {{"r_obs", {lower[0], upper[0]}},
-                    {"theta_obs", {lower[1], upper[1]}},
-                    {"p_obs", {lower[2], upper[2]}}};
-  options.likelihood = likelihood;
-  const FitResult fit = FitObservationModel(data, model, options);
-  const std::vector<double>& estimate = fit.estimate.params;
-  ASSERT_EQ(estimate[2], 1.0) << fit.estimate.summary.message;
+  const TrajectoryLikelihood engine(data, PaperAgentModel(), lower, upper, OneThread());
+  const std::vector<double> estimate =
+      ProfileMaximum(data, {"r_obs", "theta_obs", "p_obs"}, lower, upper);
+  ASSERT_EQ(estimate[2], 1.0);
   const Uncertainty joint = EstimateUncertainty(engine, estimate, {0, 1, 2}, lower, upper, {});
   EXPECT_THAT(joint.method, ::testing::HasSubstr("none for p_obs (estimated on a bound"));
   EXPECT_THAT(joint.method, ::testing::HasSubstr("none for r_obs, theta_obs (a staircase"));
@@ -89,13 +109,9 @@ TEST(UncertaintyTest, AParameterOnItsBoundIsLeftOutOfTheHessian) {
 // outside the interval is below that cut and the pieces just inside its ends are at or
 // above it; it contains the interval cut at Wilks's 1.92 nats, and is wider.
 TEST(UncertaintyTest, AThresholdIntervalEndsWhereTheLikelihoodFallsByTheChangePointCut) {
-  const AgentModel model = PaperAgentModel();
-  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
-                                                .trajectories = 4, .max_steps = 1500, .seed = 3});
   const std::vector<double> lower = {40.0, 0.5, 0.6}, upper = {50.0, 0.5, 0.6};
-  LikelihoodOptions likelihood;
-  likelihood.threads = 1;
-  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+  const TrajectoryLikelihood engine(SmallData(0.6, 3), PaperAgentModel(), lower, upper,
+                                    OneThread());
   std::vector<double> estimate = {45.0, 0.5, 0.6};
   const ProfileCurve curve = ExactProfile(engine, estimate, 0, lower[0], upper[0]);
   const auto [piece_lo, piece_hi] = curve.Piece(curve.ArgMax());
@@ -133,20 +149,10 @@ TEST(UncertaintyTest, AThresholdIntervalEndsWhereTheLikelihoodFallsByTheChangePo
 // differences at a step a hundredth of the interval's); neither depends on the box of
 // the engine (the uncertainty windows of observation_fit.cc are such boxes).
 TEST(UncertaintyTest, TheStandardErrorOfASmoothParameterIsItsCurvaturesAndNotTheBoxs) {
-  const AgentModel model = PaperAgentModel();
-  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
-                                                .trajectories = 4, .max_steps = 1500, .seed = 4});
+  const auto data = SmallData(0.6, 4);
   const std::vector<double> lower = {45.0, 0.5, 0.05}, upper = {45.0, 0.5, 1.0};
-  LikelihoodOptions likelihood;
-  likelihood.threads = 1;
-  const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
-  FitOptions options;
-  options.estimator = "profile";
-  options.parameters = {"p_obs"};
-  options.bounds = {{"p_obs", {lower[2], upper[2]}}};
-  options.likelihood = likelihood;
-  options.uncertainty = false;
-  const std::vector<double> estimate = FitObservationModel(data, model, options).estimate.params;
+  const TrajectoryLikelihood engine(data, PaperAgentModel(), lower, upper, OneThread());
+  const std::vector<double> estimate = ProfileMaximum(data, {"p_obs"}, lower, upper);
   const Uncertainty u = EstimateUncertainty(engine, estimate, {2}, lower, upper, {});
   ASSERT_TRUE(u.improved_estimate.empty());
   const double h = 0.01 * (u.intervals[0].second - u.intervals[0].first);
@@ -206,25 +212,16 @@ class PlainCone final : public ObservationSpace {
 // cone's to the bisection's resolution; undeclared, it gets Wilks's cut and a
 // difference-quotient "standard error" of the staircase.
 TEST(UncertaintyTest, AThresholdDeclaredByTheSpaceIsTreatedAsOne) {
-  const auto data = testing::SmallPaperDataset({.r_obs = 45.0, .theta_obs = 0.5, .p_obs = 0.6,
-                                                .trajectories = 4, .max_steps = 1500, .seed = 5});
+  const auto data = SmallData(0.6, 5);
   const std::vector<double> lower = {40.0, 0.5, 0.3}, upper = {50.0, 0.5, 0.9};
-  LikelihoodOptions likelihood;
-  likelihood.threads = 1;
   const AgentModel paper = PaperAgentModel();
-  const TrajectoryLikelihood exact(data, paper, lower, upper, likelihood);
-  FitOptions options;
-  options.estimator = "profile";
-  options.parameters = {"r_obs", "p_obs"};
-  options.bounds = {{"r_obs", {lower[0], upper[0]}}, {"p_obs", {lower[2], upper[2]}}};
-  options.likelihood = likelihood;
-  options.uncertainty = false;
-  const std::vector<double> estimate = FitObservationModel(data, paper, options).estimate.params;
+  const TrajectoryLikelihood exact(data, paper, lower, upper, OneThread());
+  const std::vector<double> estimate = ProfileMaximum(data, {"r_obs", "p_obs"}, lower, upper);
   const Uncertainty reference = EstimateUncertainty(exact, estimate, {0, 2}, lower, upper, {});
   for (const bool declared : {true, false}) {
     AgentModel model = paper;
     model.observation = std::make_shared<ObservationModel>(std::make_shared<PlainCone>(declared));
-    const TrajectoryLikelihood engine(data, model, lower, upper, likelihood);
+    const TrajectoryLikelihood engine(data, model, lower, upper, OneThread());
     ASSERT_FALSE(HasThreshold(engine, 0, estimate));
     const Uncertainty u = EstimateUncertainty(engine, estimate, {0, 2}, lower, upper, {});
     EXPECT_TRUE(std::isfinite(u.standard_errors[1])) << declared;
