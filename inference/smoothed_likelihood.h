@@ -8,9 +8,10 @@
 //
 // d q_i / d theta from Ceres Jets through the templated smooth kernel. Per-trajectory
 // gradients (scores) are returned too, for the sandwich covariance. Candidates whose
-// smooth weight is below kNegligibleWeight count as outside. Subsets are summed in
-// logs, so a step is finite whenever one subset with a non-zero weight has a finite
-// log pi; a subset with a zero weight (leaving out a candidate with q = 1, at
+// smooth weight is below kNegligibleWeight count as outside. A step's subsets are
+// summed linearly when every q < 1 and the sum is far above exp's range, and in logs
+// otherwise, so a step is finite whenever one subset with a non-zero weight has a
+// finite log pi; a subset with a zero weight (leaving out a candidate with q = 1, at
 // p_obs = 1) counts for nothing, in the value and in the gradient.
 //
 //   SmoothedLikelihood smooth(engine);

@@ -4,12 +4,13 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <string>
+
+#include "test/scratch_directory.h"
 
 namespace glimpse {
 namespace {
@@ -19,12 +20,6 @@ using ::testing::HasSubstr;
 
 class AtomicOutputTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() / ("glimpse_atomic_" + std::to_string(::getpid()))).string();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
   static std::string Error(const std::function<void()>& f) {
     try {
@@ -37,7 +32,8 @@ class AtomicOutputTest : public ::testing::Test {
   static bool Never(const std::string&) { return false; }
   static bool Always(const std::string&) { return true; }
 
-  std::string dir_;
+  testing::ScratchDirectory scratch_{"glimpse_atomic"};
+  const std::string dir_ = scratch_.path().string();
 };
 
 TEST_F(AtomicOutputTest, AFileInAMissingFolderIsRefusedNamingTheFolder) {

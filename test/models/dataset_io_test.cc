@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "test/inference/small_paper_dataset.h"
+#include "test/scratch_directory.h"
 
 namespace glimpse {
 namespace {
@@ -83,16 +84,6 @@ const Dataset& SmallDataset() {
 
 class DatasetIoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    root_ = fs::temp_directory_path() /
-            ("glimpse_dataset_io_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(root_);
-    fs::create_directories(root_);
-    dir_ = (root_ / "dataset").string();
-  }
-  void TearDown() override { fs::remove_all(root_); }
-
   // The error message of ReadDataset(dir), or "(no error)".
   static std::string ReadError(const std::string& dir) {
     try {
@@ -114,8 +105,21 @@ class DatasetIoTest : public ::testing::Test {
     return out;
   }
 
-  fs::path root_;
-  std::string dir_;
+  // The error ReadDataset gives for a written dataset whose `file` has `value` in field
+  // `field` of line `line`.
+  std::string ErrorWithField(const std::string& file, int line, size_t field,
+                             const std::string& value) {
+    WriteDataset(SmallDataset(), dir_);
+    const fs::path csv = dir_ + "/" + file;
+    auto fields = Fields(csv, line);
+    fields[field] = value;
+    ReplaceLine(csv, line, Join(fields));
+    return ReadError(dir_);
+  }
+
+  testing::ScratchDirectory scratch_{"glimpse_dataset_io"};
+  const fs::path root_ = scratch_.path();
+  const std::string dir_ = (root_ / "dataset").string();
 };
 
 void ExpectSameDataset(const Dataset& a, const Dataset& b) {
@@ -203,47 +207,27 @@ TEST_F(DatasetIoTest, MissingMetaFieldIsNamed) {
 }
 
 TEST_F(DatasetIoTest, NonNumericFieldNamesFileLineAndField) {
-  WriteDataset(SmallDataset(), dir_);
-  const fs::path csv = dir_ + "/trajectories.csv";
-  auto fields = Fields(csv, 3);
-  fields[2] = "abc";  // x
-  ReplaceLine(csv, 3, Join(fields));
-  const std::string error = ReadError(dir_);
+  const std::string error = ErrorWithField("trajectories.csv", 3, 2, "abc");  // x
   EXPECT_THAT(error, HasSubstr("trajectories.csv:3:"));
   EXPECT_THAT(error, HasSubstr("field 'x'"));
   EXPECT_THAT(error, HasSubstr("abc"));
 }
 
 TEST_F(DatasetIoTest, NanFieldIsRejected) {
-  WriteDataset(SmallDataset(), dir_);
-  const fs::path csv = dir_ + "/trajectories.csv";
-  auto fields = Fields(csv, 5);
-  fields[4] = "nan";  // phi
-  ReplaceLine(csv, 5, Join(fields));
-  const std::string error = ReadError(dir_);
+  const std::string error = ErrorWithField("trajectories.csv", 5, 4, "nan");  // phi
   EXPECT_THAT(error, HasSubstr("trajectories.csv:5:"));
   EXPECT_THAT(error, HasSubstr("field 'phi'"));
   EXPECT_THAT(error, HasSubstr("not finite"));
 }
 
 TEST_F(DatasetIoTest, NonNumericObstacleFieldIsNamed) {
-  WriteDataset(SmallDataset(), dir_);
-  const fs::path csv = dir_ + "/obstacles.csv";
-  auto fields = Fields(csv, 2);
-  fields[5] = "1e";  // radius
-  ReplaceLine(csv, 2, Join(fields));
-  const std::string error = ReadError(dir_);
+  const std::string error = ErrorWithField("obstacles.csv", 2, 5, "1e");  // radius
   EXPECT_THAT(error, HasSubstr("obstacles.csv:2:"));
   EXPECT_THAT(error, HasSubstr("field 'radius'"));
 }
 
 TEST_F(DatasetIoTest, UnknownObstacleMotionIsNamedWithTheChoices) {
-  WriteDataset(SmallDataset(), dir_);
-  const fs::path csv = dir_ + "/obstacles.csv";
-  auto fields = Fields(csv, 2);
-  fields[2] = "spinning";  // motion
-  ReplaceLine(csv, 2, Join(fields));
-  const std::string error = ReadError(dir_);
+  const std::string error = ErrorWithField("obstacles.csv", 2, 2, "spinning");  // motion
   EXPECT_THAT(error, HasSubstr("obstacles.csv:2:"));
   EXPECT_THAT(error, HasSubstr("field 'motion'"));
   EXPECT_THAT(error, HasSubstr("'spinning'; expected static, constant_velocity or replayed"));

@@ -5,7 +5,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -15,6 +14,7 @@
 #include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/unet_forward.h"
 #include "test/inference/small_paper_dataset.h"
+#include "test/scratch_directory.h"
 
 #include <random>
 
@@ -150,8 +150,8 @@ TEST(DiffusionPolicyTrainerTest, CrossAttentionLossFallsAndTheModelRunsWithoutLi
 
 TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne) {
   const TinyProblem& p = Problem();
-  const fs::path dir = fs::temp_directory_path() / ("glimpse_resume_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const testing::ScratchDirectory scratch("glimpse_resume");  // removed even on a failure
+  const fs::path& dir = scratch.path();
   DiffusionPolicyTrainer::Options o = TinyOptions(60);
   o.validation_every = 20;
   o.kernels = R"({"aten":"avx2","onednn":"avx2"})";
@@ -266,7 +266,6 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   EXPECT_NO_THROW(DiffusionPolicyTrainer(relabelled).Train(p.training, p.validation, nullptr));
   elsewhere.resume = true;
   EXPECT_NO_THROW(DiffusionPolicyTrainer(elsewhere).Train(p.training, p.validation, nullptr));
-  fs::remove_all(dir);
 }
 
 // Training sets OpenBLAS's pool to Options::blas_threads, and 0 leaves it alone.

@@ -2,7 +2,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -10,6 +9,7 @@
 #include <sstream>
 
 #include "test/models/diffusion/small_diffusion_model.h"
+#include "test/scratch_directory.h"
 
 namespace glimpse {
 namespace {
@@ -19,11 +19,6 @@ using ::testing::HasSubstr;
 
 class DiffusionModelFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("glimpse_model_file_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
   std::string Bytes(const std::string& path) const {
     std::ifstream in(path, std::ios::binary);
@@ -43,7 +38,8 @@ class DiffusionModelFileTest : public ::testing::Test {
     }
     return "(no error)";
   }
-  fs::path dir_;
+  testing::ScratchDirectory scratch_{"glimpse_model_file"};
+  const fs::path dir_ = scratch_.path();
 };
 
 TEST_F(DiffusionModelFileTest, RoundTripIsExact) {
