@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <tuple>
 #include <utility>
 
 #include "examples/cli/cli_common.h"
@@ -9,6 +10,15 @@
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
+namespace {
+
+std::string ShortNumber(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", x);
+  return buffer;
+}
+
+}  // namespace
 
 void AddSimulateCommand(CLI::App& app) {
   struct Args {
@@ -50,11 +60,23 @@ void AddSimulateCommand(CLI::App& app) {
                                   "; must be >= 1");
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
-    for (const auto& [flag, sigma] : {std::pair{"--sigma-v", args->sigma_v},
-                                      std::pair{"--sigma-omega", args->sigma_omega}})
+    // Above these one step's noise alone would cross the world or turn the heading
+    // uniformly at random: the data would say nothing about the policy, and positions
+    // grow without bound (finite, but absurd) instead of failing.
+    const Vec2 extent = s.world.bounds.max - s.world.bounds.min;
+    const double max_sigma_v = extent.norm() / s.h, max_sigma_omega = 2.0 * M_PI / s.h;
+    for (const auto& [flag, sigma, max] :
+         {std::tuple{"--sigma-v", args->sigma_v, max_sigma_v},
+          std::tuple{"--sigma-omega", args->sigma_omega, max_sigma_omega}}) {
       if (!(std::isfinite(sigma) && sigma >= 0))
         throw std::invalid_argument(std::string(flag) + " = " + std::to_string(sigma) +
                                     "; must be finite and >= 0");
+      if (sigma > max)
+        throw std::invalid_argument(std::string(flag) + " = " + ShortNumber(sigma) +
+                                    "; must be <= " + ShortNumber(max) +
+                                    " (one step's noise would cross the world or turn "
+                                    "the heading at random)");
+    }
     if (!(args->lapse >= 0 && args->lapse < 1))
       throw std::invalid_argument("--lapse = " + std::to_string(args->lapse) +
                                   "; must be in [0, 1)");
