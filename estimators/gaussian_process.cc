@@ -443,25 +443,24 @@ void GaussianProcess::KernelColumns(const Eigen::Ref<const Eigen::MatrixXd>& poi
   }
 }
 
-double GaussianProcess::PredictMean(const Eigen::VectorXd& point) const {
+void GaussianProcess::RequirePredictable(Eigen::Index point_dim) const {
   if (!fitted_)
     throw std::logic_error("gaussian_process: Predict before a successful Fit");
-  if (point.size() != dim())
+  if (point_dim != dim())
     throw std::invalid_argument("gaussian_process: point of dimension " +
-                                std::to_string(point.size()) + "; the model has " +
+                                std::to_string(point_dim) + "; the model has " +
                                 std::to_string(dim()));
+}
+
+double GaussianProcess::PredictMean(const Eigen::VectorXd& point) const {
+  RequirePredictable(point.size());
   double m = 0.0;
   for (int i = 0; i < size(); ++i) m += KernelAt(point.data(), i) * alpha_(i);
   return y_mean_ + y_std_ * m;
 }
 
 GaussianProcess::Prediction GaussianProcess::Predict(const Eigen::VectorXd& point) const {
-  if (!fitted_)
-    throw std::logic_error("gaussian_process: Predict before a successful Fit");
-  if (point.size() != dim())
-    throw std::invalid_argument("gaussian_process: point of dimension " +
-                                std::to_string(point.size()) + "; the model has " +
-                                std::to_string(dim()));
+  RequirePredictable(point.size());
   const int n = size();
   Eigen::VectorXd ks(n);
   for (int i = 0; i < n; ++i) ks(i) = KernelAt(point.data(), i);
@@ -475,12 +474,7 @@ GaussianProcess::Prediction GaussianProcess::Predict(const Eigen::VectorXd& poin
 
 void GaussianProcess::Predict(const Eigen::MatrixXd& points, Eigen::VectorXd* mean,
                               Eigen::VectorXd* variance) const {
-  if (!fitted_)
-    throw std::logic_error("gaussian_process: Predict before a successful Fit");
-  if (points.cols() != dim())
-    throw std::invalid_argument("gaussian_process: points of dimension " +
-                                std::to_string(points.cols()) + "; the model has " +
-                                std::to_string(dim()));
+  RequirePredictable(points.cols());
   const int n = size(), count = static_cast<int>(points.rows());
   const double s2 = std::exp(hyperparameters_.log_signal_variance);
   mean->resize(count);

@@ -129,6 +129,8 @@ class GaussianProcess {
   // The gradient of the log marginal likelihood from a successful Factorise(h, &f).
   void Gradient(const Hyperparameters& h, const Factorisation& f,
                 Eigen::VectorXd* gradient) const;
+  // Throws unless fitted and points have dim() coordinates.
+  void RequirePredictable(Eigen::Index point_dim) const;
   // k(point, x_column) at the fitted hyperparameters.
   double KernelAt(const double* point, int column) const;
   // ks (n x m, sized by the caller): k(points.row(c), x_i) in column c.
