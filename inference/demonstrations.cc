@@ -120,7 +120,8 @@ void SplitTrajectories(size_t count, double validation_fraction, uint64_t seed,
   for (size_t i = 0; i < count; ++i) key[i] = stream.Uniform(static_cast<uint32_t>(i), 0, 7);
   std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return key[x] < key[y]; });
   size_t held = static_cast<size_t>(validation_fraction * static_cast<double>(count) + 0.5);
-  if (validation_fraction > 0.0 && count >= 2) held = std::clamp<size_t>(held, 1, count - 1);
+  // At least one of each where there are two; a single trajectory is kept for training.
+  if (validation_fraction > 0.0) held = count >= 2 ? std::clamp<size_t>(held, 1, count - 1) : 0;
   validation.assign(order.begin(), order.begin() + held);
   training.assign(order.begin() + held, order.end());
   std::sort(validation.begin(), validation.end());

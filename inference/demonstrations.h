@@ -59,8 +59,8 @@ Demonstrations BuildDemonstrations(const Dataset& data, const AgentModel& model,
 std::vector<uint32_t> GoalReachingTrajectories(const Dataset& data, std::span<const uint32_t> ids);
 
 // The trajectories of a dataset split in two by a seeded shuffle, never by frame:
-// `validation_fraction` of them (at least one when there are two or more) go to
-// validation.
+// `validation_fraction` of them (at least one when there are two or more, and never
+// all of them) go to validation; a single trajectory stays in training.
 void SplitTrajectories(size_t count, double validation_fraction, uint64_t seed,
                        std::vector<uint32_t>& training, std::vector<uint32_t>& validation);
 

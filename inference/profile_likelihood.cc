@@ -64,21 +64,20 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
     throw std::invalid_argument("profile: [lower, upper] for " + specs[index].name +
                                 " must be non-empty and inside the engine's box");
   // The others as Evaluate checks them: outside the box the cache lacks candidates they
-  // detect, and a p_obs outside [0, 1] gives negative weights.
+  // detect; the engine refused a box outside the model's range (a p_obs outside [0, 1]
+  // would give negative weights).
   if (params.size() != specs.size())
     throw std::invalid_argument("profile: expected " + std::to_string(specs.size()) +
-                                " parameters");
-  for (size_t i = 0; i < specs.size(); ++i)
-    if (static_cast<int>(i) != index &&
-        !(params[i] >= engine.lower()[i] && params[i] <= engine.upper()[i]))
-      throw std::invalid_argument("profile: " + specs[i].name + " = " +
-                                  std::to_string(params[i]) + " is outside the engine's box [" +
-                                  std::to_string(engine.lower()[i]) + ", " +
-                                  std::to_string(engine.upper()[i]) + "]");
-  const auto& cache = engine.cache();
-  const auto& model = engine.model();
+                                " parameters, got " + std::to_string(params.size()));
   std::vector<double> at(params.begin(), params.end());
   at[index] = lower;
+  try {
+    engine.RequireInBox(at);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("profile: ") + e.what());
+  }
+  const auto& cache = engine.cache();
+  const auto& model = engine.model();
   const double p_obs = at.back();
   if (!cache.candidates.empty() && !HasThreshold(engine, index, at))
     throw std::invalid_argument("profile: the observation space has no threshold for " +
@@ -184,6 +183,8 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
 ProfileCurve ExactProfileAround(const TrajectoryLikelihood& engine,
                                 std::span<const double> params, int index, double lower,
                                 double upper, double half_width, int* sweeps) {
+  if (index < 0 || static_cast<size_t>(index) >= params.size())
+    throw std::invalid_argument("profile: parameter index out of range");
   const double x = params[index];
   for (double w = half_width;; w *= 2.0) {
     const double a = std::max(lower, x - w), b = std::min(upper, x + w);

@@ -8,7 +8,9 @@
 // curve exactly, at the cost of about one likelihood evaluation plus a sort.
 //
 //   ProfileCurve c = ExactProfile(engine, params, /*index=*/0, 40.0, 70.0);
-//   auto [lo, hi] = c.Interval(1.92);  // 95% profile-likelihood interval (chi2_1 / 2)
+//   auto [lo, hi] = c.Interval(3.68);  // 95% for a threshold (ThresholdProfileCut,
+//                                      // estimators/uncertainty.h); Wilks's 1.92 is
+//                                      // not, along a staircase
 #pragma once
 
 #include <span>

@@ -27,6 +27,11 @@ SmoothedLikelihood::SmoothedLikelihood(const TrajectoryLikelihood& engine) : eng
 
 SmoothedValue SmoothedLikelihood::Evaluate(std::span<const double> params, double temperature,
                                            bool per_trajectory) const {
+  engine_.RequireInBox(params);
+  engine_.model().observation->Bind(params);  // the model's own range (p_obs in [0, 1])
+  if (!(temperature > 0.0 && std::isfinite(temperature)))
+    throw std::invalid_argument("smoothed likelihood: temperature = " +
+                                std::to_string(temperature) + "; must be finite and > 0");
   const auto& cache = engine_.cache();
   const auto& observation = *engine_.model().observation;
   const size_t n_par = params.size(), n_traj = cache.constant.size();

@@ -39,6 +39,8 @@ class SmoothedLikelihood {
   // engine holds live (untabled) steps.
   explicit SmoothedLikelihood(const TrajectoryLikelihood& engine);
 
+  // Throws std::invalid_argument where the engine's Evaluate would (params outside its
+  // box or the model's range) and on a temperature that is not finite and > 0.
   SmoothedValue Evaluate(std::span<const double> params, double temperature,
                          bool per_trajectory = false) const;
 

@@ -67,6 +67,16 @@ TrajectoryLikelihood::TrajectoryLikelihood(std::shared_ptr<const Dataset> data,
   for (size_t i = 0; i < specs.size(); ++i)
     if (!(lower_[i] <= upper_[i]))
       throw std::invalid_argument("likelihood: empty bounds for " + specs[i].name);
+  // Each parameter's valid range is an interval, so valid corners make the whole box
+  // valid: a point inside it that Evaluate accepts, the profile's sweeps accept too.
+  for (const auto* corner : {&lower_, &upper_}) {
+    try {
+      model_.observation->Bind(*corner);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("likelihood: the box's ") +
+                                  (corner == &lower_ ? "lower" : "upper") + " corner: " + e.what());
+    }
+  }
   scoring_ = ResolveScoringNoise(*data_, options_.scoring_noise);
   internal::StepCacheOptions cache_options;
   cache_options.max_table_candidates = options_.max_exact_candidates;
@@ -95,17 +105,21 @@ TrajectoryLikelihood TrajectoryLikelihood::Restricted(std::vector<double> lower,
   return r;
 }
 
-LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) const {
+void TrajectoryLikelihood::RequireInBox(std::span<const double> params) const {
   const auto& specs = model_.observation->parameters();
   if (params.size() != specs.size())
     throw std::invalid_argument("likelihood: expected " + std::to_string(specs.size()) +
-                                " parameters");
+                                " parameters, got " + std::to_string(params.size()));
   for (size_t i = 0; i < specs.size(); ++i)
     if (!(params[i] >= lower_[i] && params[i] <= upper_[i]))
       throw std::invalid_argument(specs[i].name + " = " + std::to_string(params[i]) +
                                   " is outside the engine's box [" +
                                   std::to_string(lower_[i]) + ", " +
                                   std::to_string(upper_[i]) + "]");
+}
+
+LikelihoodResult TrajectoryLikelihood::Evaluate(std::span<const double> params) const {
+  RequireInBox(params);
   const auto detection = model_.observation->Bind(params);
   const RandomStream stream(options_.seed, RandomStream::Purpose::kMarginal);
   const size_t n = data_->trajectories.size();

@@ -39,8 +39,9 @@ struct LikelihoodOptions {
   bool force_monte_carlo = false;  // Monte Carlo on every step with a candidate
   uint64_t seed = 0;               // addresses the Monte Carlo draws
   int threads = 0;                 // 0: all hardware threads
-  // Scoring noise; unset (all sigma 0) means: the dataset's noise, with
-  // DefaultScoringNoise()'s sigma for every entry the dataset left at 0.
+  // Scoring noise; unset (noise-free: every sigma 0 and no lapse) means: the
+  // dataset's noise, with DefaultScoringNoise()'s sigma for every entry the dataset left
+  // at 0. A lapse with a sigma at 0 is set, and refused (scoring needs every sigma > 0).
   ActionNoise scoring_noise;
 
   bool IsValid(std::string* why) const;
@@ -62,7 +63,8 @@ class TrajectoryLikelihood {
  public:
   // `lower` and `upper` bound every parameter the engine will be asked about (one entry
   // per model parameter; a fixed parameter has lower == upper). Throws
-  // std::invalid_argument on an empty dataset, bad options or bad data.
+  // std::invalid_argument on an empty dataset, bad options, bad data, or a box whose
+  // corners the model is not defined at (its Bind: p_obs outside [0, 1], say).
   TrajectoryLikelihood(std::shared_ptr<const Dataset> data, AgentModel model,
                        std::vector<double> lower, std::vector<double> upper,
                        LikelihoodOptions options);
@@ -70,6 +72,11 @@ class TrajectoryLikelihood {
   // Throws std::invalid_argument if params is outside the model's valid range or the
   // box given at construction.
   LikelihoodResult Evaluate(std::span<const double> params) const;
+
+  // Throws std::invalid_argument, naming the parameter, unless params has one entry
+  // per model parameter, each inside the box: outside it the cache lacks candidates a
+  // larger space would see, so no evaluation there would be right.
+  void RequireInBox(std::span<const double> params) const;
 
   // An engine for a smaller box [lower, upper] inside this one, derived from this
   // engine's cache without touching the dataset again (step_cache.h). Evaluations

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <span>
 
 #include "models/parameter.h"
@@ -25,9 +26,10 @@ inline ParameterSpec DetectionParameter() {
   return {"p_obs", 0.01, 1.0, "probability of noticing an obstacle inside the space"};
 }
 
-// log O(z | x) for the subset `mask` of candidates with probabilities q (bit i of mask
-// set when candidate i is detected). Used by tests and by the Monte Carlo path.
-inline double LogDetectionProbability(std::span<const double> q, unsigned mask) {
+// log O(z | x) for the subset `mask` of up to 64 candidates with probabilities q (bit
+// i of mask set when candidate i is detected): the definition the engine's subset sums
+// (inference/subset_marginal.h) are tested against.
+inline double LogDetectionProbability(std::span<const double> q, uint64_t mask) {
   double log_p = 0.0;
   for (size_t i = 0; i < q.size(); ++i)
     log_p += std::log((mask >> i) & 1u ? q[i] : 1.0 - q[i]);

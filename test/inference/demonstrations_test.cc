@@ -208,6 +208,9 @@ TEST(DemonstrationsTest, SplitIsByTrajectorySeededAndComplete) {
   EXPECT_NE(b, d);
   SplitTrajectories(2, 0.01, 1, c, d);
   EXPECT_EQ(d.size(), 1u);  // at least one held out
+  SplitTrajectories(1, 0.5, 1, c, d);
+  EXPECT_EQ(c.size(), 1u);  // a single trajectory is never all held out
+  EXPECT_TRUE(d.empty());
   EXPECT_THROW(SplitTrajectories(10, 1.0, 1, c, d), std::invalid_argument);
 }
 

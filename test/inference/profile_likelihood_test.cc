@@ -283,6 +283,12 @@ TEST(ExactProfileTest, FixedParametersOutsideTheEngineBoxAreNamed) {
 TEST(ExactProfileTest, OtherMisuse) {
   EXPECT_THAT(ProfileError(MakeEngine(), kTruth, 3, 0.4, 0.9), HasSubstr("index out of range"));
   EXPECT_THAT(ProfileError(MakeEngine(), kTruth, -1, 0.4, 0.9), HasSubstr("index out of range"));
+  try {  // read params[index] before the check did
+    ExactProfileAround(MakeEngine(), kTruth, 7, 0.4, 0.9, 0.1);
+    ADD_FAILURE() << "a bad index was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("index out of range"));
+  }
   LikelihoodOptions mc = Options();
   mc.force_monte_carlo = true;
   EXPECT_THAT(ProfileError(MakeEngine(mc), kTruth, 0, 25.0, 65.0), HasSubstr("force_monte_carlo"));

@@ -237,6 +237,25 @@ TEST(SmoothedLikelihoodTest, IsExactAndFiniteAtPObsOne) {
   }
 }
 
+TEST(SmoothedLikelihoodTest, RefusesWhatTheEngineRefuses) {
+  const auto engine = MakeEngine();
+  const SmoothedLikelihood smooth(engine);
+  auto error = [&](std::vector<double> params, double temperature) -> std::string {
+    try {
+      smooth.Evaluate(params, temperature);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  // Two values for three parameters once read and wrote past the vectors' ends.
+  EXPECT_THAT(error({40.0, 0.5}, 0.01), HasSubstr("expected 3 parameters, got 2"));
+  EXPECT_THAT(error({80.0, 0.5, 0.7}, 0.01), HasSubstr("r_obs = 80"));
+  EXPECT_THAT(error(kTruth, 0.0), HasSubstr("temperature"));
+  EXPECT_THAT(error(kTruth, std::nan("")), HasSubstr("temperature"));
+  EXPECT_EQ(error(kTruth, 0.01), "(no error)");
+}
+
 TEST(SmoothedLikelihoodTest, RefusesLiveSteps) {
   LikelihoodOptions options = Options();
   options.max_exact_candidates = 2;

@@ -363,6 +363,12 @@ TEST(TrajectoryLikelihoodTest, BadBoundsAndOptionsAreNamed) {
   options = Options();
   options.threads = -1;
   EXPECT_THAT(ConstructionError(NoiseFreeData(), options), HasSubstr("threads"));
+  // A box the model is not defined at, corner by corner: the profile sweeps every
+  // point of it that Evaluate would have refused.
+  EXPECT_THAT(ConstructionError(NoiseFreeData(), Options(), {20.0, 0.3, 0.3}, {70.0, 0.5, 1.5}),
+              HasSubstr("upper corner: p_obs = 1.5"));
+  EXPECT_THAT(ConstructionError(NoiseFreeData(), Options(), {20.0, 0.0, 0.3}, {70.0, 0.5, 1.0}),
+              HasSubstr("lower corner: theta_obs"));
   options = Options();
   options.scoring_noise.lapse = 0.5;  // a requested noise with sigma = 0 cannot score
   EXPECT_THAT(ConstructionError(NoiseFreeData(), options), HasSubstr("sigma[0]"));
