@@ -139,7 +139,8 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         rows.push_back(std::move(row));
       }
-      WriteFileAtomically(plots + "/" + c.name + ".svg", Svg(c.name, rows), true);
+      WriteFileAtomically(plots + "/" + c.name + ".svg", Svg(c.name, rows), true,
+                          [](const std::string& path) { return FileStartsWith(path, "<svg"); });
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "estimator_benchmark: error: %s\n", e.what());

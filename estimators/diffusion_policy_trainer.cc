@@ -159,6 +159,10 @@ DiffusionPolicyTrainer::DiffusionPolicyTrainer(Options options) : options_(std::
   if (!options_.IsValid(&why)) throw std::invalid_argument("trainer options: " + why);
 }
 
+bool IsCheckpointFile(const std::string& path) {
+  return FileStartsWith(path, std::string_view("PK\x03\x04", 4));
+}
+
 void DiffusionPolicyTrainer::CheckResumable(const Options& o) {
   if (!o.resume) return;
   std::string why;
@@ -181,7 +185,8 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     throw std::invalid_argument("demonstrations have horizon " + std::to_string(training.horizon) +
                                 "; the network has " + std::to_string(o.unet.horizon));
   // Its folder now, not at the first checkpoint, a validation interval of work later.
-  if (!o.checkpoint_path.empty()) CheckFileOutput(o.checkpoint_path, /*overwrite=*/true);
+  if (!o.checkpoint_path.empty())
+    CheckFileOutput(o.checkpoint_path, /*overwrite=*/true, IsCheckpointFile);
   torch::set_num_threads(o.threads > 0 ? o.threads
                                        : static_cast<int>(std::thread::hardware_concurrency()));
   if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change

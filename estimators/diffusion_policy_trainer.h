@@ -106,4 +106,8 @@ class DiffusionPolicyTrainer {
   Options options_;
 };
 
+// Whether the file at `path` looks like a checkpoint the trainer wrote (LibTorch's
+// archives are zip files): the only kind of file a new run may replace there.
+bool IsCheckpointFile(const std::string& path);
+
 }  // namespace glimpse

@@ -31,34 +31,42 @@ void RequireParentFolder(const std::string& path) {
                              (fs::exists(parent, ec) ? " is not a folder" : " does not exist"));
 }
 
-void RefuseExisting(const std::string& path, bool overwrite) {
-  if (!overwrite && fs::exists(path))
-    throw std::runtime_error(path + ": already exists; pass --force to replace it");
+void RefuseExisting(const std::string& path, bool overwrite, const MayReplace& may_replace) {
+  if (!fs::exists(path)) return;
+  if (!overwrite) throw std::runtime_error(path + ": already exists; pass --force to replace it");
+  if (!may_replace(path))
+    throw std::runtime_error(path + ": exists and is not a glimpse output of this kind; "
+                             "refusing to replace it, even with --force");
 }
 
 }  // namespace
 
-void CheckFileOutput(const std::string& given, bool overwrite) {
+void CheckFileOutput(const std::string& given, bool overwrite, const MayReplace& may_replace) {
   const std::string path = Normalised(given);
   RequireParentFolder(path);
   if (fs::is_directory(path))
     throw std::runtime_error(path + ": is a folder; refusing to replace it with a file");
-  RefuseExisting(path, overwrite);
+  RefuseExisting(path, overwrite, may_replace);
 }
 
-void CheckFolderOutput(const std::string& given, bool overwrite,
-                       const std::function<bool(const std::string&)>& may_replace) {
+void CheckFolderOutput(const std::string& given, bool overwrite, const MayReplace& may_replace) {
   const std::string dir = Normalised(given);
   RequireParentFolder(dir);
-  RefuseExisting(dir, overwrite);
-  if (fs::exists(dir) && !may_replace(dir))
-    throw std::runtime_error(dir + ": exists and is not a glimpse output; refusing to replace it");
+  if (fs::exists(dir) && !fs::is_directory(dir))
+    throw std::runtime_error(dir + ": is a file; refusing to replace it with a folder");
+  RefuseExisting(dir, overwrite, may_replace);
+}
+
+bool FileStartsWith(const std::string& path, std::string_view prefix) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(prefix.size(), '\0');
+  return in.read(head.data(), static_cast<std::streamsize>(head.size())) && head == prefix;
 }
 
 void WriteFileAtomically(const std::string& given, const std::string& contents,
-                         bool overwrite) {
+                         bool overwrite, const MayReplace& may_replace) {
   const std::string path = Normalised(given);
-  CheckFileOutput(path, overwrite);
+  CheckFileOutput(path, overwrite, may_replace);
   const std::string tmp = TemporarySibling(path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -79,8 +87,7 @@ void WriteFileAtomically(const std::string& given, const std::string& contents,
   }
 }
 
-void WriteFolderAtomically(const std::string& given, bool overwrite,
-                           const std::function<bool(const std::string&)>& may_replace,
+void WriteFolderAtomically(const std::string& given, bool overwrite, const MayReplace& may_replace,
                            const std::function<void(const std::string&)>& fill) {
   const std::string dir = Normalised(given);
   CheckFolderOutput(dir, overwrite, may_replace);

@@ -272,7 +272,25 @@ std::string DescribeDatasetFiles(const std::string& dir) {
 }
 
 namespace {
-bool IsDatasetFolder(const std::string& dir) { return fs::exists(dir + "/meta.json"); }
+// A folder --force may replace: a glimpse dataset (its meta.json says so) holding
+// nothing but a dataset's own files, so that no file of the user's goes with it.
+bool IsDatasetFolder(const std::string& dir) {
+  try {
+    std::ifstream in(dir + "/meta.json");
+    if (!in) return false;
+    const json meta = json::parse(in);
+    if (!meta.is_object() || meta.value("format", "") != "glimpse-dataset") return false;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      const std::string name = entry.path().filename().string();
+      if (name != "meta.json" && name != "trajectories.csv" && name != "obstacles.csv" &&
+          name != "tracks.csv")
+        return false;
+    }
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
 }  // namespace
 
 void CheckDatasetOutput(const std::string& dir, bool overwrite) {

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 
 #include "examples/cli/cli_common.h"
@@ -9,6 +10,22 @@
 #include "models/dataset_io.h"
 
 namespace glimpse::cli {
+namespace {
+
+// What --force may replace: a result this command wrote (a JSON object with the
+// "estimate" object and "log_likelihood" every result has), not any file at the path.
+bool IsEstimateFile(const std::string& path) {
+  try {
+    std::ifstream in(path);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    return j.is_object() && j.contains("estimate") && j["estimate"].is_object() &&
+           j.contains("log_likelihood");
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+}  // namespace
 
 void AddEstimateCommand(CLI::App& app) {
   struct Args {
@@ -42,7 +59,7 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->add_flag("--force", args->force, "replace an existing --out file");
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
   cmd->callback([args]() {
-    if (!args->out.empty()) CheckFileOutput(args->out, args->force);
+    if (!args->out.empty()) CheckFileOutput(args->out, args->force, IsEstimateFile);
     RequireThreads(args->threads);
     auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
     const AgentModel model = PaperAgentModel();
@@ -72,7 +89,8 @@ void AddEstimateCommand(CLI::App& app) {
     MakeEstimator(options.estimator);  // unknown names fail before the engine is built
     const FitResult fit = FitObservationModel(data, model, options);
     const nlohmann::json j = FitToJson(fit, data->trajectories.size());
-    if (!args->out.empty()) WriteFileAtomically(args->out, j.dump(2) + "\n", args->force);
+    if (!args->out.empty())
+      WriteFileAtomically(args->out, j.dump(2) + "\n", args->force, IsEstimateFile);
     if (args->json) {
       std::printf("%s\n", j.dump(2).c_str());
       return;

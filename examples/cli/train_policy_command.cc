@@ -80,12 +80,13 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->callback([args]() {
     const std::string checkpoint = args->checkpoint.empty() ? args->out + ".ckpt" : args->checkpoint;
     // Refuse before the work, not after it.
-    CheckFileOutput(args->out, args->force);
+    CheckFileOutput(args->out, args->force, IsDiffusionModelFile);
     if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
-    CheckFileOutput(checkpoint, /*overwrite=*/true);  // its folder, and not a folder itself
+    // Its folder, not a folder itself, and a checkpoint if it exists.
+    CheckFileOutput(checkpoint, /*overwrite=*/true, IsCheckpointFile);
     // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
     const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
     UseTrainingKernels(cap);

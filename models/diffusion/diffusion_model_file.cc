@@ -98,7 +98,11 @@ void WriteDiffusionModel(const std::string& path, const DiffusionModel& model,
   for (const auto& [name, tensor] : model.weights)
     out.append(reinterpret_cast<const char*>(tensor.values.data()),
                tensor.values.size() * sizeof(float));
-  WriteFileAtomically(path, out, overwrite);
+  WriteFileAtomically(path, out, overwrite, IsDiffusionModelFile);
+}
+
+bool IsDiffusionModelFile(const std::string& path) {
+  return FileStartsWith(path, std::string_view(kMagic, sizeof(kMagic)));
 }
 
 DiffusionModel ReadDiffusionModel(const std::string& path) {

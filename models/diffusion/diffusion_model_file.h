@@ -56,10 +56,14 @@ struct DiffusionModel {
   bool IsValid(std::string* why) const;
 };
 
-// Throws std::runtime_error naming `path` (and the field) on any failure; with
-// overwrite false an existing file is never replaced. The write is atomic.
+// Throws std::runtime_error naming `path` (and the field) on any failure; an existing
+// file is replaced only with overwrite and only if it is a model file itself
+// (IsDiffusionModelFile). The write is atomic.
 void WriteDiffusionModel(const std::string& path, const DiffusionModel& model,
                          bool overwrite);
+
+// Whether the file at `path` starts with the model file's magic bytes.
+bool IsDiffusionModelFile(const std::string& path);
 DiffusionModel ReadDiffusionModel(const std::string& path);
 
 }  // namespace glimpse

@@ -37,6 +37,16 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
 
   const CommandResult again = Glimpse(train + " --force");
   ASSERT_EQ(again.status, 0) << again.err;
+  // --force replaces a model file and a checkpoint, never a file of the user's.
+  const fs::path notes = dir_ / "notes.txt";
+  std::ofstream(notes) << "mine";
+  ExpectOneLineError(Glimpse(train + " --force --checkpoint " + notes.string()),
+                     "notes.txt: exists and is not a glimpse output of this kind");
+  const std::string elsewhere = " --checkpoint " + (dir_ / "elsewhere.ckpt").string();
+  ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " +
+                             notes.string() + elsewhere + " --force"),
+                     "notes.txt: exists and is not a glimpse output of this kind");
+  EXPECT_EQ(Slurp(notes), "mine");
   const CommandResult resumed = Glimpse(train + " --resume --force");
   ASSERT_EQ(resumed.status, 0) << resumed.err;
   EXPECT_EQ(nlohmann::json::parse(resumed.out)["resumed_from"], 20);

@@ -196,6 +196,14 @@ TEST_F(CliTest, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {
                              " --trajectories 1 --force --out " + user.string()),
                      "is not a glimpse output");
   EXPECT_EQ(Slurp(user / "notes.txt"), "mine");
+  // Nor is a file of the user's, nor a dataset's own meta.json, replaced by a result.
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --force --out " +
+                             (user / "notes.txt").string()),
+                     "is not a glimpse output of this kind");
+  EXPECT_EQ(Slurp(user / "notes.txt"), "mine");
+  ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --force --out " +
+                             (Data() / "meta.json").string()),
+                     "is not a glimpse output of this kind");
 }
 
 TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {

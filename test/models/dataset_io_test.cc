@@ -287,7 +287,17 @@ TEST_F(DatasetIoTest, CheckDatasetOutputRefusesWhatWriteDatasetWould) {
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(std::string(e.what()), HasSubstr("is not a glimpse output"));
   }
+  // A meta.json alone does not make a folder ours: it must say it is a dataset, and
+  // the folder must hold nothing of the user's beside the dataset's own files.
+  std::ofstream(user + "/meta.json") << "{}";
+  EXPECT_THROW(CheckDatasetOutput(user, true), std::runtime_error);
   fs::remove_all(user);
+  WriteDataset(SmallDataset(), dir_, /*overwrite=*/true);
+  std::ofstream(dir_ + "/notes.txt") << "mine";
+  EXPECT_THROW(CheckDatasetOutput(dir_, true), std::runtime_error);
+  EXPECT_THROW(WriteDataset(SmallDataset(), dir_, /*overwrite=*/true), std::runtime_error);
+  EXPECT_TRUE(fs::exists(dir_ + "/notes.txt"));
+  fs::remove(dir_ + "/notes.txt");
   EXPECT_THROW(CheckDatasetOutput(dir_ + "_missing/ds", false), std::runtime_error);
 }
 

@@ -130,8 +130,15 @@ TEST_F(DiffusionModelFileTest, FrameRoundTripsOldFilesAreWorldAndUnknownIsRefuse
 TEST_F(DiffusionModelFileTest, NeverOverwritesUnlessAsked) {
   Put(Path("m.gdp"), "mine");
   EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false), std::runtime_error);
+  // Not even when asked: the file is not a model file, so it is the user's.
+  EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), true), std::runtime_error);
   EXPECT_EQ(Bytes(Path("m.gdp")), "mine");
-  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), true);
+  EXPECT_FALSE(IsDiffusionModelFile(Path("m.gdp")));
+  std::filesystem::remove(Path("m.gdp"));
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
+  EXPECT_TRUE(IsDiffusionModelFile(Path("m.gdp")));
+  EXPECT_THROW(WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false), std::runtime_error);
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), true);  // a model: replaced
   EXPECT_NO_THROW(ReadDiffusionModel(Path("m.gdp")));
 }
 
