@@ -98,9 +98,15 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
     problem.estimated.push_back(i);
     fit.estimated.push_back(name);
   }
-  for (const auto& [name, range] : options.bounds)
+  for (const auto& [name, range] : options.bounds) {
     if (FindParameter(specs, name) < 0)
       throw std::invalid_argument("bounds given for unknown parameter '" + name + "'");
+    // Refused, as a start is: the parameter is fixed at the truth, and bounds that did
+    // not hold it would be silently ignored.
+    if (std::find(options.parameters.begin(), options.parameters.end(), name) ==
+        options.parameters.end())
+      throw std::invalid_argument("bounds given for '" + name + "', which is not being estimated");
+  }
   for (const auto& [name, value] : options.start)
     if (std::find(options.parameters.begin(), options.parameters.end(), name) ==
         options.parameters.end())

@@ -74,6 +74,7 @@ class Meta {
 };
 
 DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* count) {
+  if (fs::is_directory(path)) throw DatasetError(path + ": is a folder, not a file");
   std::ifstream in(path);
   if (!in) throw DatasetError(path + ": cannot open file (is this a glimpse dataset folder?)");
   json j;
@@ -132,6 +133,15 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   if (!(world_template->goal_tolerance >= 0.0)) meta.Fail("world.goal_tolerance", "must be >= 0");
   const double n = meta.Number("trajectories");
   if (!(n >= 1.0) || n != std::floor(n)) meta.Fail("trajectories", "must be a positive integer");
+  // Every trajectory has rows in trajectories.csv, each at least "0,0,0,0,0,0\n": a count
+  // the file has no room for is refused here, before it is allocated.
+  std::error_code ec;
+  const auto states_bytes =
+      fs::file_size(fs::path(path).parent_path() / "trajectories.csv", ec);
+  if (!ec && n > static_cast<double>(states_bytes) / 12.0)
+    meta.Fail("trajectories", "is " + meta.At("trajectories").dump() +
+                                  ", more than trajectories.csv (" +
+                                  std::to_string(states_bytes) + " bytes) can hold");
   *count = static_cast<size_t>(n);
   return info;
 }
@@ -180,6 +190,11 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
     if (motion == "static") {
       w.obstacles.push_back(Obstacle::Static(c, radius));
     } else if (motion == "constant_velocity") {
+      // It bounces inside the world's bounds: a start outside them would be folded
+      // back in, somewhere other than where the file says it was.
+      if (!(c.x() >= w.bounds.min.x() && c.x() <= w.bounds.max.x() &&
+            c.y() >= w.bounds.min.y() && c.y() <= w.bounds.max.y()))
+        csv.Fail(3, "a bouncing obstacle must start inside world.bounds");
       w.obstacles.push_back(
           Obstacle::ConstantVelocity(c, Vec2(csv.Number(6), csv.Number(7)), radius, w.bounds));
     } else if (motion == "replayed") {

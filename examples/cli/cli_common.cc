@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
@@ -168,6 +169,8 @@ nlohmann::json FitToJson(const FitResult& fit, size_t trajectories) {
 std::vector<double> ParametersFromEstimateFile(const std::string& path,
                                                const std::vector<std::string>& names,
                                                const std::map<std::string, double>& truth) {
+  if (std::filesystem::is_directory(path))
+    throw std::runtime_error(path + ": is a folder, not an estimate file");
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open estimate file");
   nlohmann::json j;

@@ -132,6 +132,17 @@ void AddTrainPolicyCommand(CLI::App& app) {
       throw std::invalid_argument("train-policy: " + why);
     if (args->executed < 1 || args->executed > args->horizon)
       throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
+    // The demonstrations' own options too, which would otherwise fail after the load.
+    if (args->stride < 1)
+      throw std::invalid_argument("--action-stride = " + std::to_string(args->stride) +
+                                  "; must be >= 1");
+    if (args->frame_step < 1)
+      throw std::invalid_argument("--frame-step = " + std::to_string(args->frame_step) +
+                                  "; must be >= 1");
+    if (!(args->validation_fraction >= 0.0 && args->validation_fraction < 1.0))
+      throw std::invalid_argument("--validation-fraction = " +
+                                  std::to_string(args->validation_fraction) +
+                                  "; must be in [0, 1)");
     const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
     o.kernels = kernels.dump();
     o.demonstrations = nlohmann::json{{"frame", args->frame},

@@ -117,6 +117,10 @@ FitOptions BootstrapFit(const std::vector<std::string>& parameters) {
     it = std::count(parameters.begin(), parameters.end(), it->first)
              ? std::next(it)
              : options.start.erase(it);
+  for (auto it = options.bounds.begin(); it != options.bounds.end();)
+    it = std::count(parameters.begin(), parameters.end(), it->first)
+             ? std::next(it)
+             : options.bounds.erase(it);
   options.likelihood.threads = 1;
   options.bootstrap = true;
   options.bootstrap_options.replicates = kReplicates;

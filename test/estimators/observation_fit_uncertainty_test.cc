@@ -44,7 +44,8 @@ FitOptions ProfileFit(const std::vector<std::string>& parameters) {
   FitOptions options;
   options.estimator = "profile";
   options.parameters = parameters;
-  options.bounds = {{"r_obs", {20.0, 70.0}}, {"theta_obs", {0.25, 1.0}}, {"p_obs", {0.3, 1.0}}};
+  options.bounds = {{"r_obs", {20.0, 70.0}}, {"theta_obs", {0.25, 1.0}}};
+  if (parameters.size() == 3) options.bounds["p_obs"] = {0.3, 1.0};
   options.start = {{"r_obs", 42.0}, {"theta_obs", 0.47}};
   if (parameters.size() == 3) options.start["p_obs"] = 0.6;
   options.likelihood.threads = 1;

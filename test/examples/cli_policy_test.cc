@@ -264,6 +264,12 @@ TEST_F(CliTest, TrainPolicyWithCrossAttentionThenRollout) {
   ExpectOneLineError(Glimpse("train-policy --data " + Data().string() + " --out " + never.string() +
                              " --conditioning cross_attention --attention-heads 3"),
                      "attention_heads = 3");
+  // The demonstrations' flags are refused before the data is read: this folder is none.
+  const std::string no_data = "train-policy --data " + (dir_ / "not_read").string() + " --out " +
+                              never.string();
+  ExpectOneLineError(Glimpse(no_data + " --frame-step 0"), "--frame-step = 0; must be >= 1");
+  ExpectOneLineError(Glimpse(no_data + " --action-stride 0"), "--action-stride = 0");
+  ExpectOneLineError(Glimpse(no_data + " --validation-fraction 1"), "--validation-fraction");
   EXPECT_FALSE(fs::exists(never));
 }
 

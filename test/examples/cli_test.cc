@@ -123,6 +123,9 @@ TEST_F(CliTest, EstimateRejectsBadBoundsStartsAndMissingTruth) {
                      "start r_obs = 50 is outside its bounds [20, 40]");
   ExpectOneLineError(Glimpse("estimate" + data + " --bounds bogus=1:2"), "unknown parameter 'bogus'");
   ExpectOneLineError(Glimpse("estimate" + data + " --bounds r_obs=a:3"), "needs finite numbers");
+  // p_obs is not estimated by default: its bounds would have been ignored silently.
+  ExpectOneLineError(Glimpse("estimate" + data + " --bounds p_obs=0.2:0.3"),
+                     "bounds given for 'p_obs', which is not being estimated");
   auto meta = nlohmann::json::parse(Slurp(Data() / "meta.json"));
   meta["truth"].erase("p_obs");
   const auto no_truth = Corrupted("no_truth", "meta.json", meta.dump());
@@ -168,6 +171,10 @@ TEST_F(CliTest, EvaluateNamesTheEstimateFileForAValueOutsideTheModel) {
   ExpectOneLineError(
       Glimpse("evaluate --data " + Data().string() + " --estimate " + negative.string()),
       negative.string() + ": field 'estimate' (with the dataset's truth): r_obs = -5");
+  // A folder given as the estimate once surfaced as a stream error naming no file.
+  ExpectOneLineError(
+      Glimpse("evaluate --data " + Data().string() + " --estimate " + Data().string()),
+      Data().string() + ": is a folder, not an estimate file");
 }
 
 TEST_F(CliTest, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -238,6 +239,41 @@ void EditMeta(const std::string& dir, const std::function<void(nlohmann::json&)>
   nlohmann::json meta = nlohmann::json::parse(ReadFile(dir + "/meta.json"));
   change(meta);
   WriteFile(dir + "/meta.json", meta.dump(2));
+}
+
+TEST_F(DatasetIoTest, BouncingObstacleStartingOutsideTheBoundsIsRefused) {
+  WriteDataset(SmallDataset(), dir_);
+  const fs::path csv = dir_ + "/obstacles.csv";
+  const std::string text = ReadFile(csv);
+  const size_t at = text.find(",constant_velocity,");
+  ASSERT_NE(at, std::string::npos);
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  auto fields = Fields(csv, line);
+  fields[3] = "1000";  // x, in a world 640 wide: it would have been folded back to 280
+  ReplaceLine(csv, line, Join(fields));
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("obstacles.csv:" + std::to_string(line) + ":"));
+  EXPECT_THAT(error, HasSubstr("field 'x'"));
+  EXPECT_THAT(error, HasSubstr("must start inside world.bounds"));
+}
+
+TEST_F(DatasetIoTest, ATrajectoryCountTheFileCannotHoldIsRefusedBeforeAllocation) {
+  WriteDataset(SmallDataset(), dir_);
+  // 1e11 once ended in std::bad_alloc, naming neither file nor field.
+  for (const double count : {1e11, 1e30}) {
+    EditMeta(dir_, [&](nlohmann::json& m) { m["trajectories"] = count; });
+    const std::string error = ReadError(dir_);
+    EXPECT_THAT(error, HasSubstr("meta.json"));
+    EXPECT_THAT(error, HasSubstr("field 'trajectories'"));
+    EXPECT_THAT(error, HasSubstr("more than trajectories.csv"));
+  }
+}
+
+TEST_F(DatasetIoTest, AFolderWhereMetaJsonShouldBeIsNamed) {
+  WriteDataset(SmallDataset(), dir_);
+  fs::remove(dir_ + "/meta.json");
+  fs::create_directories(dir_ + "/meta.json");
+  EXPECT_THAT(ReadError(dir_), HasSubstr("meta.json: is a folder, not a file"));
 }
 
 TEST_F(DatasetIoTest, NegativeGoalToleranceIsRejected) {
