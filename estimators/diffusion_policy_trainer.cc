@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <numbers>
@@ -40,6 +41,27 @@ std::string OptionsFingerprint(const DiffusionPolicyTrainer::Options& o, int con
   return s;
 }
 
+// The thread counts LibTorch and OpenBLAS will run with: their sums, so the run's bits,
+// depend on them.
+int ResolvedThreads(const DiffusionPolicyTrainer::Options& o) {
+  return o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
+}
+
+// What else changes a run's result, to the last bit: the fingerprint above keeps its
+// old form (rounded learning rate, no threads), so checkpoints made before this record
+// existed still resume; where both sides have it, this is compared too.
+std::string ExactOptions(const DiffusionPolicyTrainer::Options& o) {
+  char lr[40], wd[40], ema[40];
+  std::snprintf(lr, sizeof lr, "%.17g", o.learning_rate);
+  std::snprintf(wd, sizeof wd, "%.17g", o.weight_decay);
+  std::snprintf(ema, sizeof ema, "%.17g", o.ema_max_decay);
+  return std::string("lr=") + lr + " weight_decay=" + wd + " ema_max_decay=" + ema +
+         " groups=" + std::to_string(o.unet.groups) +
+         " diffusion_steps=" + std::to_string(o.policy.diffusion_steps) +
+         " threads=" + std::to_string(ResolvedThreads(o)) +
+         " blas_threads=" + std::to_string(o.blas_threads);
+}
+
 // The fingerprint without the training set's size, the one field that needs the data.
 std::string WithoutSamples(const std::string& fingerprint) {
   const size_t begin = fingerprint.find(" samples=");
@@ -73,8 +95,11 @@ void ReadCheckpoint(const DiffusionPolicyTrainer::Options& o, const std::string&
       const std::string& now;
       const char* advice;
     };
+    const std::string exact = ExactOptions(o);
     for (const Record& r :
-         {Record{"kernels", o.kernels, "resume with its --kernels (and OPENBLAS_CORETYPE)"},
+         {Record{"exact_options", exact,
+                 "resume with its --threads, --blas-threads and --learning-rate"},
+          Record{"kernels", o.kernels, "resume with its --kernels (and OPENBLAS_CORETYPE)"},
           Record{"demonstrations", o.demonstrations, "resume with the flags it was made with"},
           Record{"data", o.data, "resume with the data it was made from"}})
       if (!r.now.empty() && archive.try_read(r.key, value) && value.toStringRef() != r.now)
@@ -187,8 +212,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
   // Its folder now, not at the first checkpoint, a validation interval of work later.
   if (!o.checkpoint_path.empty())
     CheckFileOutput(o.checkpoint_path, /*overwrite=*/true, IsCheckpointFile);
-  torch::set_num_threads(o.threads > 0 ? o.threads
-                                       : static_cast<int>(std::thread::hardware_concurrency()));
+  torch::set_num_threads(ResolvedThreads(o));
   if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change
   if (o.blas_threads > 0) SetOpenBlasThreads(o.blas_threads);
   UnetConfig config = o.unet;
@@ -274,6 +298,7 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
     ema->save(ema_archive);
     optimizer.save(optimizer_archive);
     archive.write("fingerprint", c10::IValue(fingerprint));
+    archive.write("exact_options", c10::IValue(ExactOptions(o)));
     if (!o.kernels.empty()) archive.write("kernels", c10::IValue(o.kernels));
     if (!o.demonstrations.empty())
       archive.write("demonstrations", c10::IValue(o.demonstrations));

@@ -168,7 +168,9 @@ PolicyComparison CompareWithReference(const Scenario& scenario, const DiffusionP
   const auto detection = reference.observation->Bind(params);
   const TrajectorySpec spec{scenario.h, scenario.max_steps, scenario.noise};
   const size_t n = static_cast<size_t>(options.trajectories);
-  if (options.first_layout + n - 1 > std::numeric_limits<uint32_t>::max())
+  // Compared without the sum, which wraps around for a first_layout near 2^64.
+  if (options.first_layout > std::numeric_limits<uint32_t>::max() ||
+      n - 1 > std::numeric_limits<uint32_t>::max() - options.first_layout)
     throw std::invalid_argument("first_layout + trajectories passes the last layout index");
   // Result i is layout first_layout + i, with that layout's draws.
   auto layout = [&](size_t i) { return static_cast<uint32_t>(options.first_layout + i); };

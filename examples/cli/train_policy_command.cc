@@ -166,6 +166,16 @@ void AddTrainPolicyCommand(CLI::App& app) {
       throw std::invalid_argument(args->data + "/meta.json: field 'policy' is '" +
                                   data.info.policy + "'; --expert-labels relabels data the " +
                                   reference.policy->name() + " policy generated");
+    // The demonstrations redraw what the agent detected with the reference's cone at the
+    // data's truth: data of another observation space (or dynamics) would teach the
+    // policy obstacles its own model never reported.
+    // (Any dynamics and policy will do: the actions are the states' displacements.)
+    const std::string space = reference.observation->space().name();
+    if (data.info.observation_space != space)
+      throw std::invalid_argument(args->data + "/meta.json: field 'observation_space' is '" +
+                                  data.info.observation_space +
+                                  "'; the demonstrations redraw detections with '" + space +
+                                  "'");
 
     o.policy.body_fixed_sensor = true;
     for (const Trajectory& tr : data.trajectories)

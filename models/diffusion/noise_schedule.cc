@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <stdexcept>
 
@@ -77,15 +78,16 @@ std::vector<SamplerStep> DdpmPlan(const NoiseSchedule& schedule) {
 
 std::vector<SamplerStep> DdimPlan(const NoiseSchedule& schedule, int steps) {
   const int n = schedule.num_steps();
-  if (steps < 1 || steps > n)
-    throw std::invalid_argument("DDIM steps = " + std::to_string(steps) + "; must be in [1, " +
+  // One step would start, and end, at t = 0: the clipped starting noise, not a sample.
+  if (steps < 2 || steps > n)
+    throw std::invalid_argument("DDIM steps = " + std::to_string(steps) + "; must be in [2, " +
                                 std::to_string(n) + "]");
+  // Step i of K at floor(i n / K): "leading" spacing (10 steps: 90, 80, ..., 0) where K
+  // divides n, and for any other K still starting within n / K of the top. The integer
+  // ratio n / K used before started ddim-51 at t = 50, half way down the schedule.
   std::vector<SamplerStep> plan;
-  const int ratio = n / steps;
-  for (int j = 0; j < steps; ++j) {
-    const int t = (steps - 1 - j) * ratio;
-    plan.push_back({t, t - ratio < 0 ? -1 : t - ratio, SamplerStepKind::kDdim});
-  }
+  auto at = [&](int i) { return i < 0 ? -1 : static_cast<int>(int64_t{i} * n / steps); };
+  for (int i = steps - 1; i >= 0; --i) plan.push_back({at(i), at(i - 1), SamplerStepKind::kDdim});
   return plan;
 }
 

@@ -143,6 +143,20 @@ TEST_F(CliTest, TrainPolicyThenRollout) {
                              (dir_ / "relabelled.gdp").string() + " --expert-labels"),
                      "meta.json: field 'policy' is 'diffusion'");
   EXPECT_FALSE(fs::exists(dir_ / "relabelled.gdp"));
+  // Data seen through another observation space would teach detections its own model
+  // never made: the demonstrations redraw them with the cone.
+  {
+    const fs::path other_space = dir_ / "other_space";
+    fs::remove_all(other_space);
+    fs::copy(out, other_space, fs::copy_options::recursive);
+    auto meta = nlohmann::json::parse(Slurp(other_space / "meta.json"));
+    meta["observation_space"] = "fading-cone";
+    std::ofstream(other_space / "meta.json") << meta.dump();
+    ExpectOneLineError(Glimpse("train-policy --data " + other_space.string() + " --out " +
+                               (dir_ / "other_space.gdp").string()),
+                       "meta.json: field 'observation_space' is 'fading-cone'");
+    EXPECT_FALSE(fs::exists(dir_ / "other_space.gdp"));
+  }
   EXPECT_EQ(learned.info.seed, 1000u);
   Scenario scenario = MakeScenario("paper-policy");
   scenario.trajectories = 2;

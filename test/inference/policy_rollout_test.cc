@@ -224,6 +224,13 @@ TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {
     RolloutOptions bad = one;
     bad.batch = 0;
     EXPECT_THROW(CompareWithReference(scenario, policy, bad), std::invalid_argument);
+    // Layout indices are 32 bits; a first layout near 2^64 once wrapped the sum past
+    // the check and rolled out layouts from 0.
+    for (const uint64_t first : {uint64_t{0xffffffff}, ~uint64_t{0}}) {
+      RolloutOptions past = part;
+      past.first_layout = first;
+      EXPECT_THROW(CompareWithReference(scenario, policy, past), std::invalid_argument) << first;
+    }
   }
 }
 

@@ -215,6 +215,17 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
                                                         "other options"));
   EXPECT_THAT(refusal(wider), ::testing::HasSubstr("run.ckpt: cannot resume: made with the "
                                                    "kernels "));
+  // Another thread count sums in another order, and a learning rate 1e-7 away printed
+  // the same at six decimals: both gave a run that was neither, silently.
+  DiffusionPolicyTrainer::Options more_threads = o;
+  more_threads.threads = o.threads + 1;
+  EXPECT_THAT(refusal(more_threads),
+              ::testing::HasSubstr("run.ckpt: cannot resume: made with the exact_options"));
+  EXPECT_THAT(refusal(more_threads), ::testing::HasSubstr("resume with its --threads"));
+  DiffusionPolicyTrainer::Options nearby_rate = o;
+  nearby_rate.learning_rate = o.learning_rate + 1e-7;
+  EXPECT_THAT(refusal(nearby_rate),
+              ::testing::HasSubstr("run.ckpt: cannot resume: made with the exact_options"));
   DiffusionPolicyTrainer::Options missing = o;
   missing.checkpoint_path = (dir / "none.ckpt").string();
   EXPECT_THAT(refusal(missing), ::testing::HasSubstr("none.ckpt: no checkpoint to resume from"));

@@ -93,6 +93,20 @@ TEST(NoiseScheduleTest, Plans) {
   EXPECT_EQ(ddim.front().s, 80);
   EXPECT_EQ(ddim.back().t, 0);
   EXPECT_EQ(ddim.back().s, -1);
+  // Where K does not divide 100 the plan still starts near the top and keeps to it:
+  // 51 steps once started at t = 50 (the ratio 100 / 51 rounded down to 1).
+  for (const int k : {3, 7, 33, 34, 51, 99, 100}) {
+    const auto plan = DdimPlan(s, k);
+    ASSERT_EQ(plan.size(), static_cast<size_t>(k));
+    EXPECT_GE(plan.front().t, 100 - (100 + k - 1) / k) << k;
+    EXPECT_EQ(plan.back().t, 0) << k;
+    EXPECT_EQ(plan.back().s, -1) << k;
+    for (size_t j = 0; j + 1 < plan.size(); ++j) {
+      EXPECT_EQ(plan[j].s, plan[j + 1].t) << k;
+      EXPECT_GT(plan[j].t, plan[j].s) << k;
+    }
+  }
+  EXPECT_EQ(DdimPlan(s, 51).front().t, 98);  // floor(50 * 100 / 51)
   const auto hybrid = HybridPlan(s, 10, 10);
   ASSERT_EQ(hybrid.size(), 20u);
   EXPECT_EQ(hybrid[0].t, 99);
@@ -112,7 +126,7 @@ TEST(NoiseScheduleTest, Plans) {
 
 TEST(NoiseScheduleTest, BadSamplerNamesAreRefused) {
   const NoiseSchedule s(100);
-  for (const char* name : {"ddim", "ddim-", "ddim-x", "hybrid-3", "fast", "ddim-0"}) {
+  for (const char* name : {"ddim", "ddim-", "ddim-x", "hybrid-3", "fast", "ddim-0", "ddim-1"}) {
     try {
       PlanFromName(s, name);
       FAIL() << name;
