@@ -544,6 +544,19 @@ EstimateResult BayesianOptimization::DoEstimate(const EstimationProblem& problem
       summary.termination = TerminationType::kFailure;
       summary.message = "every evaluation was non-finite";
     }
+    // A first fit that failed leaves no recommendation, but the design was evaluated:
+    // its best point, not the start, is what this run found.
+    int best_seen = -1;
+    for (size_t i = 0; i < points.size(); ++i)
+      if (std::isfinite(values[i]) && (best_seen < 0 || values[i] > values[best_seen]))
+        best_seen = static_cast<int>(i);
+    if (best_seen >= 0) {
+      summary.message += "; the result is the best evaluated point";
+      result.params = full(points[best_seen]);
+      result.log_likelihood = values[best_seen];
+      summary.final_value = values[best_seen];
+      return result;
+    }
     result.params = problem.start;
     result.log_likelihood = summary.initial_value;
     summary.final_value = result.log_likelihood;

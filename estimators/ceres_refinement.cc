@@ -50,6 +50,10 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
       return false;
     }
     *cost = -v.value * scale_;
+    if (best_u_.empty() || *cost < best_cost_) {
+      best_cost_ = *cost;
+      best_u_.assign(u, u + problem_.estimated.size());
+    }
     if (gradient) {
       for (size_t k = 0; k < problem_.estimated.size(); ++k) {
         const int i = problem_.estimated[k];
@@ -62,6 +66,11 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
   }
   int NumParameters() const override { return static_cast<int>(problem_.estimated.size()); }
 
+  // The lowest-cost point evaluated so far (empty before any finite evaluation). Ceres
+  // leaves the parameters where a stage started when it ends in FAILURE, as a stage
+  // cut off by the budget does (Evaluate returns false): this keeps its progress.
+  const std::vector<double>& best_u() const { return best_u_; }
+
  private:
   const SmoothedLikelihood& smooth_;
   const EstimationProblem& problem_;
@@ -69,11 +78,14 @@ class SmoothedCost final : public ceres::FirstOrderFunction {
   int* evaluations_;
   int limit_;
   int* non_finite_;
+  mutable double best_cost_ = 0.0;
+  mutable std::vector<double> best_u_;
 };
 
-// The estimator's termination for the last L-BFGS stage's. FAILURE leaves that stage's
-// parameters where it started (a numerical failure: the line search found no valid
-// step, or the cost could not be evaluated).
+// The estimator's termination for the last L-BFGS stage's. On FAILURE (a numerical
+// failure: the line search found no valid step, or the cost could not be evaluated,
+// as when the budget runs out) Ceres leaves the stage's parameters where it started;
+// the stage then continues from the best point it evaluated (SmoothedCost::best_u).
 TerminationType FromCeres(ceres::TerminationType type) {
   switch (type) {
     case ceres::CONVERGENCE:
@@ -88,7 +100,8 @@ TerminationType FromCeres(ceres::TerminationType type) {
 }  // namespace
 
 bool CeresRefinement::Options::IsValid(std::string* why) const {
-  if (!(initial_temperature > 0.0)) return *why = "initial_temperature must be > 0", false;
+  if (!(initial_temperature > 0.0 && std::isfinite(initial_temperature)))
+    return *why = "initial_temperature must be finite and > 0", false;
   if (!(final_temperature > 0.0 && final_temperature <= initial_temperature))
     return *why = "final_temperature must be in (0, initial_temperature]", false;
   if (!(anneal_factor > 1.0)) return *why = "anneal_factor must be > 1", false;
@@ -143,7 +156,10 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     solver.gradient_tolerance = 1e-14;
     solver.parameter_tolerance = 1e-12;
     ceres::GradientProblemSolver::Summary s;
+    const std::vector<double> stage_start = u;
     ceres::Solve(solver, gradient_problem, u.data(), &s);
+    const bool kept_best = !s.IsSolutionUsable() && !cost->best_u().empty() && u == stage_start;
+    if (kept_best) u = cost->best_u();
     ++summary.iterations;
     last = s.termination_type;
     last_message = s.message;
@@ -156,7 +172,8 @@ EstimateResult CeresRefinement::DoEstimate(const EstimationProblem& problem,
     summary.trace.push_back({summary.evaluations + smooth_evaluations, hard, point});
     if (options.progress) options.progress(summary.iterations, summary.evaluations, hard);
     stages += (stages.empty() ? "" : "; ") + std::string("T=") + std::to_string(t) + ": " +
-              ceres::TerminationTypeToString(s.termination_type);
+              ceres::TerminationTypeToString(s.termination_type) +
+              (kept_best ? " (kept its best point)" : "");
     if (t <= options_.final_temperature * (1.0 + 1e-12)) break;
     t = std::max(t / options_.anneal_factor, options_.final_temperature);
   }

@@ -8,7 +8,7 @@
 // temperature from initial_temperature down to final_temperature by anneal_factor,
 // warm-starting each stage. Smoothing moves the optimum by about the temperature, so
 // it finishes on the hard likelihood (finish_on_hard): exact profile sweeps for the
-// parameters with membership thresholds, golden section within 2% of the bounds
+// parameters with membership thresholds, Brent's line search within 2% of the bounds
 // around the smooth optimum for the others; with it, the result is never worse than the
 // start on the hard likelihood (the start comes back, and the message says so). The
 // reported log-likelihood is always the hard one, from EstimationProblem::objective.

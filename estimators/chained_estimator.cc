@@ -19,7 +19,8 @@ EstimateResult ChainedEstimator::DoEstimate(const EstimationProblem& problem,
   EstimateResult b = second_->Estimate(next, rest);
   // The second stage starts from the first's estimate; keep the first's if the second
   // somehow ends lower (it cannot for the exact stages, but a noisy one could).
-  EstimateResult out = b.log_likelihood >= a.log_likelihood ? b : a;
+  const bool kept_first = !(b.log_likelihood >= a.log_likelihood);
+  EstimateResult out = kept_first ? a : b;
   EstimatorSummary& s = out.summary;
   s = b.summary;
   s.initial_value = a.summary.initial_value;
@@ -34,6 +35,9 @@ EstimateResult ChainedEstimator::DoEstimate(const EstimationProblem& problem,
   }
   s.message = first_->name() + ": " + a.summary.message + "; then " + second_->name() + ": " +
               b.summary.message;
+  if (kept_first)
+    s.message += "; " + second_->name() + " ended lower, so " + first_->name() +
+                 "'s estimate is kept";
   return out;
 }
 

@@ -41,10 +41,17 @@ bool CrossEntropyMethod::Options::IsValid(std::string* why) const {
     return fail("elite_fraction = " + std::to_string(elite_fraction) + "; must be in (0, 1)");
   if (!(smoothing > 0.0 && smoothing <= 1.0))
     return fail("smoothing = " + std::to_string(smoothing) + "; must be in (0, 1]");
-  if (!(initial_std_fraction > 0.0))
-    return fail("initial_std_fraction = " + std::to_string(initial_std_fraction) + "; must be > 0");
-  if (!(min_std_fraction >= 0.0)) return fail("min_std_fraction must be >= 0");
+  if (!(initial_std_fraction > 0.0 && std::isfinite(initial_std_fraction)))
+    return fail("initial_std_fraction = " + std::to_string(initial_std_fraction) +
+                "; must be finite and > 0");
   if (!(tolerance > 0.0)) return fail("tolerance must be > 0");
+  // The floor must lie under the convergence test, or every std stays above it.
+  if (!(min_std_fraction >= 0.0 && min_std_fraction < tolerance))
+    return fail("min_std_fraction = " + std::to_string(min_std_fraction) +
+                "; must be in [0, tolerance)");
+  if (!(improvement_tolerance >= 0.0 && std::isfinite(improvement_tolerance)))
+    return fail("improvement_tolerance = " + std::to_string(improvement_tolerance) +
+                "; must be finite and >= 0");
   if (!(std_smoothing > 0.0 && std_smoothing <= 1.0))
     return fail("std_smoothing = " + std::to_string(std_smoothing) + "; must be in (0, 1]");
   if (patience < 1) return fail("patience must be >= 1");

@@ -4,7 +4,8 @@
 // truncated to the bounds, keeps the best elite_fraction of them together with the
 // incumbent elites (elitism: on a step-shaped likelihood a lucky plateau must not be
 // forgotten), and moves the distribution to the elites' mean and standard deviation,
-// smoothed: mean <- a mean_elite + (1 - a) mean, std <- a std_elite + (1 - a) std, with
+// smoothed: mean <- a mean_elite + (1 - a) mean, std <- b std_elite + (1 - b) std
+// (a = smoothing, b = std_smoothing), with
 // std_k floored at min_std_fraction of the bound width and at the distance mean_k just
 // moved (drift_floor: the elites of a narrow distribution sit on its leading side, so
 // the mean moves about one std an iteration, and a std shrinking meanwhile would freeze

@@ -52,7 +52,10 @@ struct EstimationProblem {
 
 struct EstimatorOptions {
   uint64_t seed = 1;           // every random choice an estimator makes
-  int max_evaluations = 2000;  // objective evaluations at most
+  // The evaluation budget. CEM and BO never pass it; the profile sweeps (and Ceres's
+  // hard finish, which runs them) check it between line searches and may pass it by
+  // the one under way, tens of evaluations.
+  int max_evaluations = 2000;
   // Called after each iteration with (iteration, evaluations, best value); may be empty.
   std::function<void(int, int, double)> progress;
 };
@@ -84,7 +87,9 @@ struct EstimatorSummary {
   double final_value = 0.0;
   double wall_seconds = 0.0;
   uint64_t seed = 0;
-  std::vector<TracePoint> trace;  // best so far after each iteration
+  // One point an iteration: the best value so far (CEM, BO, profile) or the stage's
+  // value on the hard likelihood (Ceres); a chain appends the second stage's points.
+  std::vector<TracePoint> trace;
 
   std::string BriefReport() const;
   std::string FullReport() const;

@@ -11,7 +11,8 @@ constexpr double kSqrt2 = 1.41421356237309504880;
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // log(2 pi) / 2
 constexpr double kSqrtHalfPi = 1.25331413731550025121;  // sqrt(pi / 2)
 // Below z = -kSeriesThreshold the EI factor uses the asymptotic series; there its
-// terms shrink by (2k + 1) / z^2 <= 1 / 40 each, so kSeriesTerms reach 1e-16.
+// terms shrink by (2k + 1) / z^2 <= 25 / 625 = 1 / 25 each (k < kSeriesTerms), so
+// kSeriesTerms reach 1e-16.
 constexpr double kSeriesThreshold = 25.0;
 constexpr int kSeriesTerms = 12;
 

@@ -142,9 +142,13 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   for (int sweep = 0; sweep < options_.max_sweeps; ++sweep) {
     const double before_sweep = best;
     double moved = 0.0;
+    bool cut_short = false;  // the budget ran out before every parameter was swept
     sweep_start = x;
     for (int i : problem.estimated) {
-      if (summary.evaluations >= options.max_evaluations) break;
+      if (summary.evaluations >= options.max_evaluations) {
+        cut_short = true;
+        break;
+      }
       const double lo = problem.lower[i], hi = problem.upper[i], width = hi - lo;
       const double before = x[i];
       if (HasThreshold(engine, i, x)) {
@@ -192,7 +196,9 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
     // A sweep that gains nothing has converged even if it moved: the threshold
     // parameters then only drift between midpoints of one flat piece.
     const bool gained = best > before_sweep + kNoGain * std::max(1.0, std::abs(best));
-    if ((moved <= options_.tolerance || !gained) && !probe()) {
+    // A sweep or probes the budget cut short say nothing about convergence.
+    if (!cut_short && (moved <= options_.tolerance || !gained) && !probe() &&
+        summary.evaluations < options.max_evaluations) {
       summary.termination = TerminationType::kConverged;
       summary.message =
           "a full sweep moved no parameter by more than tolerance x width or gained "

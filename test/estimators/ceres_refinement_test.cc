@@ -127,14 +127,32 @@ TEST(CeresRefinementTest, IsDeterministic) {
   EXPECT_EQ(a.summary.evaluations, b.summary.evaluations);
 }
 
-// EstimatorOptions::max_evaluations is "objective evaluations at most", smooth and
-// hard alike (unchecked, this dataset takes about 110).
+// EstimatorOptions::max_evaluations holds for the annealed stages, smooth and hard
+// evaluations alike (unchecked, this dataset takes about 110); the budget is spent
+// before the hard finish could start.
 TEST(CeresRefinementTest, RespectsTheEvaluationBudget) {
   const auto engine = MakeEngine(TinyData());
   EstimatorOptions options;
   options.max_evaluations = 20;
   const EstimateResult r = CeresRefinement().Estimate(JointProblem(engine), options);
   EXPECT_LE(r.summary.evaluations, 20) << r.summary.FullReport();
+  EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
+}
+
+// A stage the budget cuts off (its cost evaluation fails) keeps the best point it
+// reached: Ceres leaves a FAILED stage's parameters where the stage started, so its
+// trace point was the previous stage's to the bit.
+TEST(CeresRefinementTest, AStageCutOffByTheBudgetKeepsItsProgress) {
+  const auto engine = MakeEngine(SmallData());
+  EstimationProblem problem = JointProblem(engine);
+  problem.start = {45.0, 0.5, 0.6};
+  EstimatorOptions options;
+  options.max_evaluations = 25;  // the first stage converges, the second is cut off
+  const EstimateResult r = CeresRefinement().Estimate(problem, options);
+  const std::string report = r.summary.FullReport();
+  EXPECT_THAT(r.summary.message, HasSubstr("T=0.005000: FAILURE (kept its best point)")) << report;
+  ASSERT_EQ(r.summary.trace.size(), 2u) << report;
+  EXPECT_NE(r.summary.trace[1].best_point, r.summary.trace[0].best_point) << report;
   EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
 }
 
@@ -189,6 +207,8 @@ TEST(CeresRefinementTest, OptionsValidationNamesTheOption) {
   std::string why;
   EXPECT_TRUE(o.IsValid(&why));
   o.initial_temperature = 0.0;
+  EXPECT_THAT(WhyInvalid(o), HasSubstr("initial_temperature"));
+  o.initial_temperature = std::numeric_limits<double>::infinity();  // every stage at T = inf
   EXPECT_THAT(WhyInvalid(o), HasSubstr("initial_temperature"));
   o = {};
   o.final_temperature = 0.0;
@@ -277,6 +297,55 @@ void ExpectChainAddsUp(const std::string& first, const std::string& second) {
     EXPECT_EQ(r.summary.trace.back().evaluations,
               a.summary.evaluations + b.summary.trace.back().evaluations);
   }
+}
+
+// A stage that returns a fixed point, for what the chain does with its results alone.
+class FixedPoint final : public Estimator {
+ public:
+  FixedPoint(std::string name, double x) : name_(std::move(name)), x_(x) {}
+  std::string name() const override { return name_; }
+  bool uses_gradient() const override { return false; }
+  bool tolerates_noise() const override { return true; }
+
+ private:
+  EstimateResult DoEstimate(const EstimationProblem& problem,
+                            const EstimatorOptions&) const override {
+    EstimateResult r;
+    r.params = problem.start;
+    r.params[0] = x_;
+    r.log_likelihood = problem.objective(r.params).value;
+    r.summary.evaluations = 1;
+    r.summary.termination = TerminationType::kConverged;
+    r.summary.message = "fixed";
+    return r;
+  }
+  std::string name_;
+  double x_;
+};
+
+// The chain keeps the first stage's estimate where the second ends lower, and says so
+// (the summary is otherwise the second stage's, which did not produce the result).
+TEST(ChainedEstimatorTest, KeepsTheFirstEstimateWhenTheSecondEndsLowerAndSaysSo) {
+  EstimationProblem problem;
+  problem.objective = [](const std::vector<double>& x) {
+    return ObjectiveValue{-(x[0] - 1.0) * (x[0] - 1.0)};
+  };
+  problem.names = {"x"};
+  problem.estimated = {0};
+  problem.lower = {-5.0};
+  problem.upper = {5.0};
+  problem.start = {0.0};
+  const ChainedEstimator chain(std::make_unique<FixedPoint>("near", 1.0),
+                               std::make_unique<FixedPoint>("far", 3.0));
+  const EstimateResult r = chain.Estimate(problem, {});
+  EXPECT_EQ(r.params[0], 1.0);
+  EXPECT_EQ(r.log_likelihood, 0.0);
+  EXPECT_THAT(r.summary.message, HasSubstr("far ended lower, so near's estimate is kept"));
+  const ChainedEstimator better(std::make_unique<FixedPoint>("far", 3.0),
+                                std::make_unique<FixedPoint>("near", 1.0));
+  const EstimateResult b = better.Estimate(problem, {});
+  EXPECT_EQ(b.params[0], 1.0);
+  EXPECT_THAT(b.summary.message, ::testing::Not(HasSubstr("is kept")));
 }
 
 TEST(ChainedEstimatorTest, CemThenCeresAddsUp) { ExpectChainAddsUp("cem", "ceres"); }

@@ -254,6 +254,20 @@ TEST(CrossEntropyMethodTest, OptionsValidationNamesTheOption) {
   o = {};
   o.patience = 0;
   EXPECT_THAT(why_invalid(o), HasSubstr("patience"));
+  // Once accepted: NaN stopped every run after `patience` iterations as "no
+  // improvement", a floor at the tolerance made convergence impossible, and an
+  // infinite spread rejected every draw.
+  o = {};
+  o.improvement_tolerance = std::nan("");
+  EXPECT_THAT(why_invalid(o), HasSubstr("improvement_tolerance"));
+  o.improvement_tolerance = -1.0;
+  EXPECT_THAT(why_invalid(o), HasSubstr("improvement_tolerance"));
+  o = {};
+  o.min_std_fraction = o.tolerance;
+  EXPECT_THAT(why_invalid(o), HasSubstr("min_std_fraction"));
+  o = {};
+  o.initial_std_fraction = std::numeric_limits<double>::infinity();
+  EXPECT_THAT(why_invalid(o), HasSubstr("initial_std_fraction"));
 }
 
 TEST(EstimatorFactoryTest, KnowsCemAndListsItForUnknownNames) {

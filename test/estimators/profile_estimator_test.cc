@@ -159,6 +159,14 @@ TEST(ProfileEstimatorTest, RespectsTheEvaluationBudget) {
   EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations) << r.summary.FullReport();
   // A sweep is finished before the budget is checked: at most one sweep over.
   EXPECT_LT(r.summary.evaluations, 50 + 60);
+  // A budget spent before the first sweep ends says so, not "converged": one
+  // evaluation (the start) once broke the sweep off and then reported convergence.
+  for (const int budget : {1, 2}) {
+    options.max_evaluations = budget;
+    const EstimateResult early = ProfileEstimator().Estimate(JointProblem(engine), options);
+    EXPECT_EQ(early.summary.termination, TerminationType::kMaxEvaluations)
+        << budget << ": " << early.summary.FullReport();
+  }
 }
 
 // ---------------------------------------------------------------------------------
