@@ -176,8 +176,24 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
       const std::string name = t.at("name").get<std::string>();
       tensor.shape = t.at("shape").get<std::vector<int64_t>>();
       const int64_t offset = t.at("offset").get<int64_t>();
-      const int64_t count = tensor.numel();
-      if (offset < 0 || count < 0 || static_cast<size_t>(offset + count) > available)
+      // The writer lays the tensors end to end in the header's order: a tensor that
+      // overlaps another, leaves a gap or repeats a name is a damaged file, even when
+      // the sizes add up.
+      if (m.weights.count(name)) throw fail("tensor " + name + " appears twice");
+      if (offset != static_cast<int64_t>(used))
+        throw fail("tensor " + name + " starts at value " + std::to_string(offset) +
+                   ", not where the one before it ends (" + std::to_string(used) + ")");
+      // Counted without overflow: every dimension >= 0, the product within the file.
+      int64_t count = 1;
+      for (const int64_t d : tensor.shape) {
+        if (d < 0) throw fail("tensor " + name + " has a negative dimension");
+        if (d > 0 && count > static_cast<int64_t>(available) / d) {
+          count = -1;
+          break;
+        }
+        count *= d;
+      }
+      if (count < 0 || static_cast<size_t>(offset) + static_cast<size_t>(count) > available)
         throw fail("tensor " + name + " runs past the end of the file (cut short?)");
       tensor.values.resize(static_cast<size_t>(count));
       std::memcpy(tensor.values.data(), bytes.data() + data_begin + offset * sizeof(float),

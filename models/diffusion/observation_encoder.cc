@@ -32,8 +32,11 @@ bool ObservationEncoderConfig::IsValid(std::string* why) const {
   };
   if (observation_steps < 1)
     return fail("observation_steps = " + std::to_string(observation_steps) + "; must be >= 1");
-  if (max_obstacles < 0)
-    return fail("max_obstacles = " + std::to_string(max_obstacles) + "; must be >= 0");
+  // Bounded so that the frame's size (8 + 4 per obstacle, times the steps) is an int.
+  if (max_obstacles < 0 || max_obstacles > 10000)
+    return fail("max_obstacles = " + std::to_string(max_obstacles) + "; must be in [0, 10000]");
+  if (observation_steps > 100)
+    return fail("observation_steps = " + std::to_string(observation_steps) + "; at most 100");
   if (!(position_scale > 0.0) || !(obstacle_scale > 0.0))
     return fail("position_scale and obstacle_scale must be positive");
   return true;

@@ -30,6 +30,10 @@ bool UnetConfig::IsValid(std::string* why) const {
   if (action_dim < 1) return fail("action_dim = " + std::to_string(action_dim) + "; must be >= 1");
   if (cond_dim < 0) return fail("cond_dim = " + std::to_string(cond_dim) + "; must be >= 0");
   if (down_dims.empty()) return fail("down_dims is empty");
+  // Each level halves the horizon: more than 20 would need one of over 2^20 actions
+  // (and 1 << 31 and beyond is not an int).
+  if (down_dims.size() > 20)
+    return fail("down_dims has " + std::to_string(down_dims.size()) + " levels; at most 20");
   if (groups < 1) return fail("groups = " + std::to_string(groups) + "; must be >= 1");
   for (int d : down_dims) {
     if (d < 1 || d % groups != 0)

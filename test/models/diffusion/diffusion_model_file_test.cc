@@ -6,7 +6,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <sstream>
+#include <utility>
 
 #include "test/models/diffusion/small_diffusion_model.h"
 #include "test/scratch_directory.h"
@@ -162,6 +165,47 @@ TEST_F(DiffusionModelFileTest, RefusesMissingCorruptCutAndOtherVersions) {
   bad_header[25] = '#';  // inside the JSON header
   Put(Path("header.gdp"), bad_header);
   EXPECT_THAT(ReadError(Path("header.gdp")), HasSubstr("header.gdp"));
+}
+
+// The file's header edited by `change`, its length field rewritten to match.
+std::string WithHeader(const std::string& file, const std::function<void(nlohmann::json&)>& change) {
+  uint64_t size = 0;
+  std::memcpy(&size, file.data() + 12, sizeof(size));
+  nlohmann::json header = nlohmann::json::parse(file.substr(20, size));
+  change(header);
+  const std::string text = header.dump();
+  std::string out = file.substr(0, 20) + text + file.substr(20 + size);
+  const uint64_t new_size = text.size();
+  std::memcpy(out.data() + 12, &new_size, sizeof(new_size));
+  return out;
+}
+
+// Headers whose sizes add up but whose tensors alias, repeat or wrap: the check that
+// the header describes every byte once passed them.
+TEST_F(DiffusionModelFileTest, RefusesTensorsThatOverlapRepeatOrHaveNegativeDimensions) {
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
+  const std::string good = Bytes(Path("m.gdp"));
+  ASSERT_NO_THROW(ReadDiffusionModel(Path("m.gdp")));
+  Put(Path("same.gdp"), WithHeader(good, [](nlohmann::json&) {}));
+  EXPECT_NO_THROW(ReadDiffusionModel(Path("same.gdp")));  // the helper changes nothing itself
+
+  Put(Path("swapped.gdp"), WithHeader(good, [](nlohmann::json& h) {
+        std::swap(h["tensors"][0]["offset"], h["tensors"][1]["offset"]);
+      }));
+  EXPECT_THAT(ReadError(Path("swapped.gdp")), HasSubstr("not where the one before it ends"));
+  Put(Path("twice.gdp"), WithHeader(good, [](nlohmann::json& h) {
+        h["tensors"][1]["name"] = h["tensors"][0]["name"];
+      }));
+  EXPECT_THAT(ReadError(Path("twice.gdp")), HasSubstr("appears twice"));
+  Put(Path("negative.gdp"), WithHeader(good, [](nlohmann::json& h) {
+        auto& shape = h["tensors"][0]["shape"];
+        shape = nlohmann::json::array({-1, -1});  // a positive product of two negatives
+      }));
+  EXPECT_THAT(ReadError(Path("negative.gdp")), HasSubstr("negative dimension"));
+  Put(Path("huge.gdp"), WithHeader(good, [](nlohmann::json& h) {
+        h["tensors"][0]["shape"] = nlohmann::json::array({int64_t{1} << 40, int64_t{1} << 40});
+      }));
+  EXPECT_THAT(ReadError(Path("huge.gdp")), HasSubstr("runs past the end of the file"));
 }
 
 TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
