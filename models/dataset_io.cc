@@ -95,7 +95,9 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   if (!seed.is_number_unsigned()) meta.Fail("seed", "must be a non-negative integer");
   info.seed = seed.get<uint64_t>();
   info.h = meta.Number("h");
-  if (!(info.h > 0.0)) meta.Fail("h", "must be > 0");
+  // Outside this range the actions recovered from a step (displacement / h) overflow
+  // or vanish, and every likelihood is -inf without an error.
+  if (!(info.h >= 1e-6 && info.h <= 1e6)) meta.Fail("h", "must be in [1e-6, 1e6]");
   const double max_steps = meta.Number("max_steps");
   if (!(max_steps >= 1.0 && max_steps <= 1e9) || max_steps != std::floor(max_steps))
     meta.Fail("max_steps", "must be an integer in [1, 1e9]");
@@ -223,7 +225,15 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
                          " obstacle " + std::to_string(k));
     Obstacle& o = data->trajectories[t].world.obstacles[k];
     o = Obstacle::Replayed(std::move(it->second), o.frame_dt(), o.radius());
+    centres.erase(it);
   }
+  // A track for an obstacle obstacles.csv does not replay would be silently ignored:
+  // the two files disagree about the world.
+  if (!centres.empty())
+    throw DatasetError(tracks_path + ": a track for trajectory " +
+                       std::to_string(centres.begin()->first.first) + " obstacle " +
+                       std::to_string(centres.begin()->first.second) +
+                       ", which obstacles.csv does not list as replayed");
 }
 
 void Append(std::string* out, const char* fmt, auto... args) {

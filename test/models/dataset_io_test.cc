@@ -269,6 +269,25 @@ TEST_F(DatasetIoTest, ATrajectoryCountTheFileCannotHoldIsRefusedBeforeAllocation
   }
 }
 
+TEST_F(DatasetIoTest, AStepOutsideTheRangeTheActionsSurviveIsRefused) {
+  WriteDataset(SmallDataset(), dir_);
+  // h = 1e-300 once read, and every log-likelihood came out -inf with no error.
+  EditMeta(dir_, [](nlohmann::json& m) { m["h"] = 1e-300; });
+  EXPECT_THAT(ReadError(dir_), HasSubstr("field 'h'"));
+  EditMeta(dir_, [](nlohmann::json& m) { m["h"] = 1.0; });
+  EXPECT_NO_THROW(ReadDataset(dir_));
+}
+
+TEST_F(DatasetIoTest, ATrackForAnObstacleThatIsNotReplayedIsRefused) {
+  WriteDataset(SmallDataset(), dir_);
+  std::string tracks = ReadFile(dir_ + "/tracks.csv");
+  tracks += "0,0,0,1,2\n";  // obstacle 0 of trajectory 0 is static
+  WriteFile(dir_ + "/tracks.csv", tracks);
+  const std::string error = ReadError(dir_);
+  EXPECT_THAT(error, HasSubstr("tracks.csv: a track for trajectory 0 obstacle 0"));
+  EXPECT_THAT(error, HasSubstr("does not list as replayed"));
+}
+
 TEST_F(DatasetIoTest, AFolderWhereMetaJsonShouldBeIsNamed) {
   WriteDataset(SmallDataset(), dir_);
   fs::remove(dir_ + "/meta.json");
