@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -151,30 +152,54 @@ ProfileCurve ExactProfile(const TrajectoryLikelihood& engine, std::span<const do
     for (size_t k = cache.trajectory_begin[i]; k < cache.trajectory_begin[i + 1]; ++k)
       terms[k] = term(k);
   });
-  long double total = 0.0L;
-  for (double c : cache.constant) total += c;
-  for (double t : terms) total += t;
+  // The running sum keeps its finite terms apart from the counts of -inf and NaN ones:
+  // replacing a -inf term by subtraction (-inf - -inf) would turn every later piece NaN.
+  struct RunningSum {
+    long double finite = 0.0L;
+    long minus_inf = 0, nan = 0;
+    void Add(double t, int sign) {
+      if (std::isnan(t)) nan += sign;
+      else if (t == -std::numeric_limits<double>::infinity()) minus_inf += sign;
+      else finite += sign * static_cast<long double>(t);
+    }
+    // Where both are finite, in one step as before (the same rounding, the same bits).
+    void Replace(double old_term, double new_term) {
+      if (std::isfinite(old_term) && std::isfinite(new_term)) {
+        finite += static_cast<long double>(new_term) - old_term;
+      } else {
+        Add(old_term, -1);
+        Add(new_term, +1);
+      }
+    }
+    double Value() const {
+      if (nan > 0) return std::numeric_limits<double>::quiet_NaN();
+      if (minus_inf > 0) return -std::numeric_limits<double>::infinity();
+      return static_cast<double>(finite);
+    }
+  } total;
+  for (double c : cache.constant) total.Add(c, +1);
+  for (double t : terms) total.Add(t, +1);
 
   ProfileCurve curve;
   curve.parameter = specs[index].name;
   curve.lower = lower;
   curve.upper = upper;
   curve.breakpoints.push_back(lower);
-  curve.values.push_back(static_cast<double>(total));
+  curve.values.push_back(total.Value());
   for (size_t e = 0; e < events.size();) {
     const double value = events[e].at;
     for (; e < events.size() && events[e].at == value; ++e) {
       const size_t k = events[e].step;
       active[k] |= uint64_t{1} << events[e].bit;
       const double updated = term(k);
-      total += static_cast<long double>(updated) - terms[k];
+      total.Replace(terms[k], updated);
       terms[k] = updated;
     }
     if (value == lower) {
-      curve.values.back() = static_cast<double>(total);
+      curve.values.back() = total.Value();
     } else {
       curve.breakpoints.push_back(value);
-      curve.values.push_back(static_cast<double>(total));
+      curve.values.push_back(total.Value());
     }
   }
   return curve;

@@ -8,12 +8,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "models/agent_model.h"
+#include "models/geometry.h"
+#include "models/policy.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
@@ -278,6 +281,73 @@ TEST(ExactProfileTest, FixedParametersOutsideTheEngineBoxAreNamed) {
   EXPECT_EQ(ProfileError(engine, {90.0, 0.5, 0.7}, 0, kLower[0], kUpper[0]), "(no error)");
   EXPECT_THAT(ProfileError(engine, {40.0, 0.5}, 0, kLower[0], kUpper[0]),
               HasSubstr("expected 3 parameters"));
+}
+
+// The reference policy, except that at one step, having detected nothing, it acts
+// impossibly (an infinite speed): that step's term is -inf wherever no obstacle can be
+// detected there, finite once one can.
+class ImpossibleWhenBlindAt final : public Policy {
+ public:
+  explicit ImpossibleWhenBlindAt(double time) : time_(time) {}
+  Action Act(const AgentState& state, const PolicyContext& context,
+             std::span<const DetectedObstacle> detected) const override {
+    Action u = reference_->Act(state, context, detected);
+    if (detected.empty() && context.time == time_) u[0] = std::numeric_limits<double>::infinity();
+    return u;
+  }
+  std::string name() const override { return reference_->name(); }
+
+ private:
+  double time_;
+  std::shared_ptr<const Policy> reference_ = PaperAgentModel().policy;
+};
+
+// A step whose term goes from -inf to finite along r_obs: the sweep once replaced it by
+// subtraction (-inf - -inf), and every piece from there on was NaN.
+TEST(ExactProfileTest, AStepThatTurnsFiniteDoesNotPoisonTheRestOfTheCurve) {
+  const auto data = testing::SmallPaperDataset({.r_obs = 40.0, .theta_obs = 0.5, .p_obs = 0.7,
+                                                .trajectories = 1, .max_steps = 500, .seed = 31});
+  const Trajectory& traj = data->trajectories[0];
+  // A step whose nearest obstacle edge, straight ahead, lies between r_obs 25 and 60,
+  // and no edge nearer than 22 anywhere: nothing detectable at r_obs = 20.
+  double time = -1.0;
+  for (size_t t = 0; t + 1 < traj.states.size() && time < 0.0; ++t) {
+    const AgentState& x = traj.states[t];
+    double nearest = 1e300;
+    bool ahead = false;
+    for (const Obstacle& o : traj.world.obstacles) {
+      const Vec2 d = o.CentreAt(static_cast<double>(t)) - x.position;
+      const double edge = d.norm() - o.radius();
+      nearest = std::min(nearest, edge);
+      if (edge > 25.0 && edge < 60.0 &&
+          std::abs(WrapAngle(std::atan2(d.y(), d.x()) - x.psi)) < 0.2)
+        ahead = true;
+    }
+    if (ahead && nearest > 22.0) time = static_cast<double>(t);
+  }
+  ASSERT_GE(time, 0.0) << "no such step in this trajectory";
+  AgentModel model = PaperAgentModel();
+  model.policy = std::make_shared<ImpossibleWhenBlindAt>(time);
+  const TrajectoryLikelihood engine(data, model, kLower, kUpper, Options());
+  ASSERT_EQ(EvaluateAt(engine, kTruth, 0, kLower[0]), -std::numeric_limits<double>::infinity());
+  ASSERT_TRUE(std::isfinite(EvaluateAt(engine, kTruth, 0, kUpper[0])));
+  const ProfileCurve curve = ExactProfile(engine, kTruth, 0, kLower[0], kUpper[0]);
+  size_t finite = 0;
+  for (size_t k = 0; k < curve.values.size(); ++k) {
+    const double mid = k + 1 < curve.breakpoints.size()
+                           ? 0.5 * (curve.breakpoints[k] + curve.breakpoints[k + 1])
+                           : 0.5 * (curve.breakpoints[k] + kUpper[0]);
+    const double v = curve.values[k], truth = EvaluateAt(engine, kTruth, 0, mid);
+    ASSERT_FALSE(std::isnan(v)) << "piece " << k << " at r_obs " << mid;
+    if (std::isfinite(truth)) {
+      ++finite;
+      EXPECT_NEAR(v, truth, kRelativeTolerance * std::abs(truth)) << "piece " << k;
+    } else {
+      EXPECT_EQ(v, truth) << "piece " << k;
+    }
+  }
+  EXPECT_GT(finite, 0u);
+  EXPECT_EQ(curve.values.front(), -std::numeric_limits<double>::infinity());
 }
 
 TEST(ExactProfileTest, OtherMisuse) {
