@@ -122,12 +122,23 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
             " a step's detection masks hold; narrow the search box so that fewer "
             "obstacles are detectable");
       step.num_candidates = static_cast<uint16_t>(all.size());
+      // A NaN density (a policy that acts NaN) is refused here, where it can be named:
+      // in a table it would leave the step without relevant subsets, so untabled, and
+      // every later step of the trajectory read at the wrong offsets.
+      auto log_policy = [&](std::span<const DetectedObstacle> seen) {
+        const double v = LogPolicyOf(model, score, x, u, context, seen);
+        if (std::isnan(v))
+          throw std::invalid_argument(Where(i, t) + ": the policy '" + model.policy->name() +
+                                      "' gives a NaN action density (a NaN action?) with " +
+                                      std::to_string(seen.size()) + " obstacles detected");
+        return v;
+      };
       if (all.empty()) {
-        out.constant += LogPolicyOf(model, score, x, u, context, {});
+        out.constant += log_policy({});
         continue;
       }
       out.max_candidates = std::max<int>(out.max_candidates, static_cast<int>(all.size()));
-      step.log_policy_empty = LogPolicyOf(model, score, x, u, context, {});
+      step.log_policy_empty = log_policy({});
       if (static_cast<int>(all.size()) <= K) {
         const size_t begin = out.tables.size();
         const uint64_t subsets = uint64_t{1} << all.size();
@@ -135,7 +146,7 @@ StepCache BuildStepCache(const Dataset& data, const AgentModel& model,
           detected.clear();
           for (size_t b = 0; b < all.size(); ++b)
             if ((mask >> b) & 1u) detected.push_back(all[b]);
-          out.tables.push_back(LogPolicyOf(model, score, x, u, context, detected));
+          out.tables.push_back(log_policy(detected));
         }
         const double* table = &out.tables[begin];
         const double best = *std::max_element(table, table + subsets);

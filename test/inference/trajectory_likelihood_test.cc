@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "models/agent_model.h"
+#include "models/policy.h"
 #include "test/inference/small_paper_dataset.h"
 
 namespace glimpse {
@@ -384,6 +385,36 @@ TEST(TrajectoryLikelihoodTest, NonFiniteStateIsReportedWithItsLocation) {
   data.trajectories[1].states[0].phi = std::numeric_limits<double>::infinity();
   EXPECT_THAT(ConstructionError(std::make_shared<const Dataset>(data), Options()),
               HasSubstr("trajectory 1 step 0: non-finite"));
+}
+
+// The reference policy, acting NaN whenever it detects something: a user's policy
+// with a bug.
+class NanWhenItSeesSomething final : public Policy {
+ public:
+  Action Act(const AgentState& state, const PolicyContext& context,
+             std::span<const DetectedObstacle> detected) const override {
+    Action u = reference_->Act(state, context, detected);
+    if (!detected.empty()) u[1] = std::nan("");
+    return u;
+  }
+  std::string name() const override { return reference_->name(); }
+
+ private:
+  std::shared_ptr<const Policy> reference_ = PaperAgentModel().policy;
+};
+
+// Once left in a table, where a NaN best subset marked the step untabled and every later
+// step of the trajectory read its table at the wrong offset.
+TEST(TrajectoryLikelihoodTest, APolicyThatActsNanIsNamedWithTheStep) {
+  AgentModel model = PaperAgentModel();
+  model.policy = std::make_shared<NanWhenItSeesSomething>();
+  try {
+    TrajectoryLikelihood(NoiseFreeData(), model, kLower, kUpper, Options());
+    FAIL() << "a NaN action density was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("gives a NaN action density"));
+    EXPECT_THAT(std::string(e.what()), ::testing::MatchesRegex(".*trajectory [0-9]+ step [0-9]+.*"));
+  }
 }
 
 TEST(TrajectoryLikelihoodTest, DataThatMovedWithOtherDynamicsIsRefused) {
