@@ -12,8 +12,9 @@ namespace glimpse {
 // In a chain the global stage only has to bring the local one near, so CEM (every std
 // below 10% of the box) and BO (a trust region of 1e-2) stop early; and Ceres, started
 // there, anneals in two stages from a narrower smoothing: the widest only serves a
-// start far from the optimum, and the exact sweeps that finish it search the whole
-// range of r_obs and theta_obs either way.
+// start far from the optimum, and the exact sweeps that finish it search a window of
+// r_obs and theta_obs around the smooth optimum, widened while the best piece reaches
+// its edge.
 std::unique_ptr<Estimator> MakeChainStage(const std::string& name, ChainRole role) {
   if (name == "cem") {
     CrossEntropyMethod::Options o;

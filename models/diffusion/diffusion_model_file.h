@@ -14,8 +14,8 @@
 // "unet" holds the UnetConfig fields by name; "conditioning" ("film" or
 // "cross_attention", with "attention_heads", "cond_tokens" and "token_dim" for the
 // latter) came later within version 1: a file without it is FiLM, one naming another
-// conditioning is refused. So did "observation"'s "frame" ("world" or "agent"): a
-// file without it is world.
+// conditioning is refused. So did "observation"'s "frame" ("world", "agent" or
+// "goal"): a file without it is world.
 #pragma once
 
 #include <string>

@@ -14,7 +14,8 @@
 //          t -> s < t, sigma = eta sqrt((1 - abar_s)/(1 - abar_t)) sqrt(1 - abar_t/abar_s);
 //          eta = 0 is deterministic.
 // with abar_{-1} = 1. Samplers are plans, lists of (t, s, kind) steps:
-//   DDPM-100: every t from 99 to 0.  DDIM-k: t = (k-1-j) T/k, s = t - T/k.
+//   DDPM-100: every t from 99 to 0.  DDIM-k (k >= 2): step i of k at floor(i T / k), for
+//   i from k-1 down to 0, each jumping to the next (the last to s = -1).
 //   Hybrid (the paper's real-time sampler): k DDIM jumps from T-1 down to m-1, then m
 //   DDPM steps m-1 .. 0 (10 + 10 by default).
 //
