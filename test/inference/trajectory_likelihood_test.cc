@@ -55,6 +55,34 @@ std::shared_ptr<const Dataset> NoisyData() {
   return data;
 }
 
+// The noisy data with obstacles that move, bouncing and replayed from a log, and a step
+// of h = 0.5: the likelihood must place every obstacle where it is at time t h (not at
+// step t, nor at its start). The states were simulated around static obstacles, which
+// does not matter here: engine and brute force score the same data.
+std::shared_ptr<const Dataset> MovingData() {
+  static const auto data = [] {
+    Dataset d = *NoisyData();
+    d.info.h = 0.5;
+    for (Trajectory& traj : d.trajectories) {
+      std::vector<Obstacle>& obstacles = traj.world.obstacles;
+      for (size_t k = 0; k < obstacles.size(); ++k) {
+        const Vec2 c = obstacles[k].CentreAt(0.0);
+        const double r = obstacles[k].radius();
+        if (k % 3 == 0) {
+          obstacles[k] = Obstacle::ConstantVelocity(c, Vec2(0.3 - 0.02 * k, 0.1 + 0.01 * k), r,
+                                                    traj.world.bounds);
+        } else if (k % 3 == 1) {
+          std::vector<Vec2> track;
+          for (int f = 0; f < 400; ++f) track.push_back(c + Vec2(0.2 * f, 5.0 * std::sin(0.05 * f)));
+          obstacles[k] = Obstacle::Replayed(std::move(track), 0.7, r);
+        }
+      }
+    }
+    return std::make_shared<const Dataset>(std::move(d));
+  }();
+  return data;
+}
+
 const std::vector<double> kTruth = {40.0, 0.5, 0.7};
 const std::vector<double> kLower = {20.0, 0.25, 0.3};
 const std::vector<double> kUpper = {70.0, 1.0, 1.0};
@@ -179,6 +207,20 @@ TEST(TrajectoryLikelihoodTest, NoisyDataMatchesBruteForce) {
   expected.sigma = {0.02, 0.002, DefaultScoringNoise().sigma[2]};
   EXPECT_EQ(engine.scoring_noise().sigma, expected.sigma);
   for (const auto& params : kParameterVectors) ExpectMatchesBruteForce(engine, expected, params);
+}
+
+TEST(TrajectoryLikelihoodTest, MovingObstaclesAndAStepOfHalfMatchBruteForce) {
+  const auto engine = MakeEngine(MovingData());
+  for (const auto& p : kParameterVectors) ExpectMatchesBruteForce(engine, engine.scoring_noise(), p);
+  // The moves matter: the same states with the obstacles held at their starts score
+  // differently, so a likelihood that ignored the motion would not pass the above.
+  Dataset still = *MovingData();
+  for (size_t i = 0; i < still.trajectories.size(); ++i)
+    still.trajectories[i].world = NoisyData()->trajectories[i].world;
+  const auto still_engine = MakeEngine(std::make_shared<const Dataset>(std::move(still)));
+  EXPECT_GT(std::abs(still_engine.Evaluate(kTruth).log_likelihood -
+                     engine.Evaluate(kTruth).log_likelihood),
+            1.0);
 }
 
 TEST(TrajectoryLikelihoodTest, ScoringNoiseWithLapseMatchesBruteForce) {
