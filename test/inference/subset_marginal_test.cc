@@ -142,11 +142,11 @@ TEST(ExactLogMarginalTest, AgreesWithLogDetectionProbability) {
   }
 }
 
-double MonteCarloCase(const Case& c, uint64_t seed, double* variance) {
+double MonteCarloCase(const Case& c, uint64_t seed, double* variance, int draws = kDraws) {
   std::vector<uint32_t> ids;
   for (size_t i = 0; i < c.q.size(); ++i) ids.push_back(static_cast<uint32_t>(3 * i + 1));
   const RandomStream stream(seed, RandomStream::Purpose::kMarginal);
-  const auto e = MonteCarloLogMarginal(c.q, ids, ActiveMask(c.q), kDraws, stream, 0, 0,
+  const auto e = MonteCarloLogMarginal(c.q, ids, ActiveMask(c.q), draws, stream, 0, 0,
                                        [&](uint64_t mask) { return c.log_pi[mask]; });
   *variance = e.variance;
   return e.log_value;
@@ -183,6 +183,38 @@ TEST(MonteCarloLogMarginalTest, ReportedVarianceMatchesTheSpreadAcrossSeeds) {
   ASSERT_GT(reported, 0.0);
   // A sample variance over 200 seeds is within ~ +-20% (2 sd) of the truth.
   EXPECT_NEAR(empirical / reported, 1.0, 0.3);
+}
+
+// log(mean) underestimates log L by about var / 2 (Jensen); the estimate adds that
+// back (the delta method). With few draws the bias is several standard errors of a
+// mean over many seeds: the corrected estimate is unbiased within them, the
+// uncorrected one (log_value - variance / 2) is not.
+TEST(MonteCarloLogMarginalTest, TheDeltaMethodRemovesTheBiasOfLogMean) {
+  // One candidate decides: detected (q = 1/2) the action is e^2 times as likely. Per
+  // draw the likelihood is 1 or e^-2, so log(mean) of 8 draws is biased by about
+  // var / 2 = 0.036, while its skew is 0 and the correction's own error (the fourth
+  // moment's, ~3 var^2 / 4) stays near 0.004.
+  Case c;
+  c.q = {0.5, 0.3, 0.8};
+  for (uint64_t z = 0; z < 8; ++z) c.log_pi.push_back((z & 1u) ? 0.0 : -2.0);
+  const double exact =
+      ExactLogMarginal(c.q, ActiveMask(c.q), [&](uint64_t m) { return c.log_pi[m]; });
+  EXPECT_NEAR(exact, std::log(0.5 + 0.5 * std::exp(-2.0)), 1e-14);  // by hand
+  constexpr int kFewDraws = 8, kSeeds = 10000;
+  double corrected = 0.0, uncorrected = 0.0, sum2 = 0.0;
+  for (int s = 0; s < kSeeds; ++s) {
+    double variance = 0.0;
+    const double v = MonteCarloCase(c, 5000 + s, &variance, kFewDraws);
+    corrected += v;
+    uncorrected += v - 0.5 * variance;
+    sum2 += v * v;
+  }
+  corrected /= kSeeds;
+  uncorrected /= kSeeds;
+  const double spread = std::sqrt((sum2 / kSeeds - corrected * corrected) * kSeeds / (kSeeds - 1));
+  const double tolerance = 4.0 * spread / std::sqrt(static_cast<double>(kSeeds));
+  EXPECT_NEAR(corrected, exact, tolerance);
+  EXPECT_GT(std::abs(uncorrected - exact), tolerance);  // the bias the correction removes
 }
 
 TEST(MonteCarloLogMarginalTest, DrawsAreCommonAcrossProbabilities) {
