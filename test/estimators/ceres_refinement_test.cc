@@ -361,26 +361,29 @@ TEST(ChainedEstimatorTest, BoThenCeresAddsUp) {
   EXPECT_FALSE(chain->tolerates_noise());
   const auto engine = MakeEngine(TinyData());
   const EstimationProblem problem = JointProblem(engine);
-  constexpr int kBoBudget = 40;
-  const EstimateResult r = chain->Estimate(problem, Budget(kBoBudget));
+  constexpr int kBoBudget = 200;
   const EstimateResult a =
       MakeChainStage("bo", ChainRole::kGlobal)->Estimate(problem, Budget(kBoBudget));
-  EXPECT_LE(a.summary.evaluations, kBoBudget);
-  EXPECT_GE(r.summary.evaluations, a.summary.evaluations);
-  if (a.summary.evaluations >= kBoBudget) {  // nothing left: the chain stops after bo
-    EXPECT_EQ(r.summary.evaluations, a.summary.evaluations);
-    EXPECT_EQ(r.summary.termination, TerminationType::kMaxEvaluations);
-    EXPECT_EQ(r.params, a.params);
-    return;
-  }
+  // Both paths of the chain, each for certain: a budget BO leaves room in (once 40,
+  // which BO's trust region spent whole, so only the next path ran) ...
+  ASSERT_LT(a.summary.evaluations, kBoBudget) << a.summary.FullReport();
+  const EstimateResult r = chain->Estimate(problem, Budget(kBoBudget));
   EstimationProblem next = problem;
   next.start = a.params;
   const EstimateResult b =
       MakeChainStage("ceres", ChainRole::kLocal)
           ->Estimate(next, Budget(kBoBudget - a.summary.evaluations));
+  EXPECT_GT(b.summary.evaluations, 0);
   EXPECT_EQ(r.summary.evaluations, a.summary.evaluations + b.summary.evaluations);
   EXPECT_EQ(r.log_likelihood, std::max(a.log_likelihood, b.log_likelihood));
   EXPECT_GE(r.log_likelihood, a.log_likelihood);
+  EXPECT_THAT(r.summary.message, HasSubstr("then ceres: annealed L-BFGS"));
+  // ... and one BO spends exactly: the chain stops after it.
+  const EstimateResult spent = chain->Estimate(problem, Budget(a.summary.evaluations));
+  EXPECT_EQ(spent.summary.evaluations, a.summary.evaluations);
+  EXPECT_EQ(spent.summary.termination, TerminationType::kMaxEvaluations);
+  EXPECT_EQ(spent.params, a.params);
+  EXPECT_THAT(spent.summary.message, HasSubstr("ceres not run: the budget was spent"));
 }
 
 TEST(EstimatorFactoryTest, MakesEverySingleAndChainedName) {
