@@ -1,7 +1,9 @@
 // End-to-end tests of build/glimpse: each command on good input, and each kind of bad
 // input giving a one-line error that names the file or field, a non-zero exit, and no
 // partial output. The diffusion-policy commands are in cli_policy_test.cc.
+#include <cstdio>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "test/examples/cli_test_fixture.h"
 
@@ -14,6 +16,37 @@ TEST_F(CliTest, EveryCommandHasHelp) {
     EXPECT_EQ(r.status, 0) << c;
     EXPECT_THAT(r.out, HasSubstr("--")) << c;
   }
+}
+
+// The README's main job, smaller: the table's estimates near the scenario's truth (55,
+// 0.392), each error the printed estimate's own, and a finite Frechet line.
+TEST_F(CliTest, DemoPrintsATableOfTruthEstimateAndError) {
+  const CommandResult r = Glimpse("demo --trajectories 30 --threads 1");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("scenario paper-obs-1: 30 trajectories"));
+  EXPECT_THAT(r.out, HasSubstr("| parameter | truth | estimate | error |"));
+  for (const auto& [name, truth] : {std::pair{"r_obs", 55.0}, std::pair{"theta_obs", 0.392}}) {
+    const size_t at = r.out.find(std::string("| ") + name + " |");
+    ASSERT_NE(at, std::string::npos) << name << "\n" << r.out;
+    double printed_truth = 0, estimate = 0, error = 0;
+    ASSERT_EQ(std::sscanf(r.out.c_str() + at, "| %*s | %lf | %lf | %lf%%", &printed_truth,
+                          &estimate, &error),
+              3)
+        << r.out;
+    EXPECT_EQ(printed_truth, truth) << name;
+    EXPECT_NEAR(estimate, truth, 0.01 * truth) << name;  // 30 trajectories pin it to ~0.1%
+    EXPECT_NEAR(error, 100.0 * (estimate - truth) / truth, 1e-3) << name;
+  }
+  double mean = -1, std_dev = -1;
+  const size_t line = r.out.find("normalised Frechet distance: ");
+  ASSERT_NE(line, std::string::npos) << r.out;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + line, "normalised Frechet distance: %lf +/- %lf", &mean,
+                        &std_dev),
+            2);
+  EXPECT_GT(mean, 0.0);  // fresh detection draws: not the data itself
+  EXPECT_LT(mean, 20.0);
+  EXPECT_GE(std_dev, 0.0);
+  EXPECT_THAT(r.out, HasSubstr("(paper: 2.80"));
 }
 
 TEST_F(CliTest, SimulateWritesAReadableDataset) {
