@@ -26,6 +26,60 @@ double Smooth2d(double a, double b) {
   return std::sin(3.0 * a) * std::cos(2.0 * b) + a * b;
 }
 
+// The header's model written out with plain loops, at fixed hyperparameters: the
+// standardisation (population std), the Matern 5/2 kernel with one length scale per
+// dimension, the known noise in standardised units plus the nugget, the posterior mean
+// and latent variance, and the log marginal likelihood. Any interpolant passes the
+// interpolation tests; only this pins the formulas.
+TEST(GaussianProcessTest, MatchesItsFormulasWrittenOutByHand) {
+  Eigen::MatrixXd x(4, 2);
+  x << 0.1, 0.2, 0.4, 0.9, 0.8, 0.3, 0.55, 0.6;
+  Eigen::VectorXd y(4), noise(4);
+  y << 1.0, -0.5, 2.0, 0.25;
+  noise << 0.01, 0.0, 0.04, 0.0;
+  GaussianProcess::Hyperparameters h;
+  h.log_length_scales = Eigen::Vector2d(std::log(0.3), std::log(0.7));
+  h.log_signal_variance = std::log(1.7);
+  h.log_nugget = std::log(1e-3);
+  GaussianProcess gp;
+  ASSERT_TRUE(gp.SetData(x, y, noise, h));
+  ASSERT_EQ(gp.jitter(), 0.0);
+
+  const int n = 4;
+  const double mean = y.mean();
+  double var = 0.0;
+  for (int i = 0; i < n; ++i) var += (y(i) - mean) * (y(i) - mean) / n;
+  const double sd = std::sqrt(var);
+  auto kernel = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const double r = std::sqrt(std::pow((a(0) - b(0)) / 0.3, 2) + std::pow((a(1) - b(1)) / 0.7, 2));
+    return 1.7 * (1.0 + std::sqrt(5.0) * r + 5.0 * r * r / 3.0) * std::exp(-std::sqrt(5.0) * r);
+  };
+  Eigen::MatrixXd k(n, n);
+  Eigen::VectorXd ys(n);
+  for (int i = 0; i < n; ++i) {
+    ys(i) = (y(i) - mean) / sd;
+    for (int j = 0; j < n; ++j)
+      k(i, j) = kernel(x.row(i).transpose(), x.row(j).transpose()) +
+                (i == j ? noise(i) / var + 1e-3 : 0.0);
+  }
+  const Eigen::MatrixXd k_inv = k.inverse();
+  const double log_ml = -0.5 * ys.dot(k_inv * ys) - 0.5 * std::log(k.determinant()) -
+                        0.5 * n * std::log(2.0 * M_PI);
+  EXPECT_NEAR(gp.log_marginal_likelihood(), log_ml, 1e-10);
+  EXPECT_NEAR(gp.LogMarginalLikelihood(h), log_ml, 1e-10);
+  for (const Eigen::Vector2d point : {Eigen::Vector2d(0.3, 0.5), Eigen::Vector2d(0.8, 0.3),
+                                      Eigen::Vector2d(1.5, -0.2)}) {
+    Eigen::VectorXd ks(n);
+    for (int i = 0; i < n; ++i) ks(i) = kernel(point, x.row(i).transpose());
+    const double m = mean + sd * ks.dot(k_inv * ys);
+    const double v = var * (1.7 - ks.dot(k_inv * ks));
+    const GaussianProcess::Prediction p = gp.Predict(Eigen::VectorXd(point));
+    EXPECT_NEAR(p.mean, m, 1e-10) << point.transpose();
+    EXPECT_NEAR(p.variance, v, 1e-10) << point.transpose();
+    EXPECT_NEAR(gp.PredictMean(Eigen::VectorXd(point)), m, 1e-10);
+  }
+}
+
 TEST(GaussianProcessTest, InterpolatesNoiseFreeDataIn1d) {
   const int n = 9;
   Eigen::MatrixXd x(n, 1);
