@@ -162,6 +162,25 @@ void ExpectAgreesWithProfile(const FitResult& fit) {
       }
       EXPECT_NEAR(b.correlation[a][c], sac / std::sqrt(saa * scc), 1e-9) << a << ", " << c;
     }
+  // Intervals and standard errors from the maxima, recomputed: R's type-7 percentiles
+  // at 2.5% and 97.5% (h = (N - 1) p, interpolated between order statistics) and the
+  // sample standard deviation.
+  for (size_t k = 0; k < dim; ++k) {
+    std::vector<double> x;
+    for (const auto& m : b.maxima) x.push_back(m[k]);
+    std::sort(x.begin(), x.end());
+    auto type7 = [&](double p) {
+      const double h = (x.size() - 1) * p;
+      const size_t j = static_cast<size_t>(std::floor(h));
+      return j + 1 < x.size() ? x[j] + (h - j) * (x[j + 1] - x[j]) : x[j];
+    };
+    EXPECT_NEAR(b.intervals[k].first, type7(0.025), 1e-12) << k;
+    EXPECT_NEAR(b.intervals[k].second, type7(0.975), 1e-12) << k;
+    double mean = 0.0, ss = 0.0;
+    for (double v : x) mean += v / x.size();
+    for (double v : x) ss += (v - mean) * (v - mean);
+    EXPECT_NEAR(b.standard_errors[k], std::sqrt(ss / (x.size() - 1)), 1e-12) << k;
+  }
   // The fit's estimate is the exact maximum: the full-data search stays there.
   EXPECT_EQ(b.full_data_gain, 0.0) << b.BriefReport();
   EXPECT_EQ(b.at_box_edge, 0) << b.BriefReport();
