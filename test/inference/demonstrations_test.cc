@@ -124,7 +124,8 @@ TEST(DemonstrationsTest, SimulatedDatasetReproducesTheSimulatorsDetections) {
   const auto detection = PaperAgentModel().observation->Bind(std::vector<double>{60.0, 0.6, 0.5});
   const RandomStream draws(11, RandomStream::Purpose::kDetection);
   std::vector<DetectedObstacle> noticed;
-  size_t total = 0;
+  const AgentModel model = PaperAgentModel();
+  size_t total = 0, with_detections = 0;
   for (size_t t = 0; t < demos.size(); ++t) {
     NoticeObstacles(d.trajectories[1].world, *detection, draws, 1, static_cast<int>(t), t * 1.0,
                     d.trajectories[1].states[t], noticed);
@@ -132,8 +133,22 @@ TEST(DemonstrationsTest, SimulatedDatasetReproducesTheSimulatorsDetections) {
     for (int k = 0; k < 30; ++k) mask += demos.conditions[t * demos.cond_dim + 8 + 4 * k + 3] > 0;
     EXPECT_EQ(mask, static_cast<int>(noticed.size())) << t;
     total += noticed.size();
+    // The truth these draws must match is the recorded motion, not NoticeObstacles
+    // itself: the noise-free reference, acting on what was re-drawn, moves to the next
+    // recorded state (a different set of detections would, as a rule, not).
+    if (t + 1 < d.trajectories[1].states.size()) {
+      const AgentState& x = d.trajectories[1].states[t];
+      const PolicyContext context{d.trajectories[1].world.goal, t * d.info.h};
+      const AgentState next = model.dynamics->Step(
+          x, model.policy->Act(x, context, noticed), d.info.h);
+      EXPECT_NEAR(next.position.x(), d.trajectories[1].states[t + 1].position.x(), 1e-9) << t;
+      EXPECT_NEAR(next.position.y(), d.trajectories[1].states[t + 1].position.y(), 1e-9) << t;
+      EXPECT_NEAR(next.phi, d.trajectories[1].states[t + 1].phi, 1e-9) << t;
+      if (!noticed.empty()) ++with_detections;
+    }
   }
   EXPECT_GT(total, 0u);  // the check saw some detections
+  EXPECT_GT(with_detections, 10u);
 }
 
 // Relabelling with the noise-free agent: on noise-free data it changes nothing, even
