@@ -237,6 +237,26 @@ TEST(SmoothedLikelihoodTest, IsExactAndFiniteAtPObsOne) {
   }
 }
 
+// Away from p_obs = 1 too: value and gradient (p_obs's among them) against the brute
+// force over every subset, where the other tests check only limits and differences.
+TEST(SmoothedLikelihoodTest, MatchesTheBruteForceBelowPObsOne) {
+  const auto engine = MakeEngine();
+  ASSERT_EQ(engine.cache().live_steps, 0u);
+  const SmoothedLikelihood smooth(engine);
+  for (double t : {0.01, 0.001}) {
+    for (const std::vector<double>& p : kPoints) {
+      const SmoothedValue v = smooth.Evaluate(p, t);
+      const SmoothedValue brute = BruteForceSmoothed(engine, p, t);
+      EXPECT_NEAR(v.value, brute.value, kBruteForceRelativeTolerance * std::abs(brute.value))
+          << p[0] << " " << p[1] << " " << p[2] << " at " << t;
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(v.gradient[k], brute.gradient[k],
+                    kBruteForceRelativeTolerance * std::max(std::abs(brute.gradient[k]), 1.0))
+            << "parameter " << k << " at " << p[0] << " " << p[1] << " " << p[2];
+    }
+  }
+}
+
 TEST(SmoothedLikelihoodTest, RefusesWhatTheEngineRefuses) {
   const auto engine = MakeEngine();
   const SmoothedLikelihood smooth(engine);

@@ -241,6 +241,37 @@ void EditMeta(const std::string& dir, const std::function<void(nlohmann::json&)>
   WriteFile(dir + "/meta.json", meta.dump(2));
 }
 
+// The columns as the format documents them, read by hand, not by ReadDataset (a swap
+// of x and y, or of phi and psi, in both writer and reader would pass a round trip):
+// a state whose sensor points away from its heading, and the bouncing obstacle.
+TEST_F(DatasetIoTest, TheFilesHoldTheDocumentedColumns) {
+  Dataset d = SmallDataset();
+  AgentState& first = d.trajectories[0].states[0];
+  first.psi = first.phi + 0.3;
+  WriteDataset(d, dir_);
+  EXPECT_EQ(Join(Fields(dir_ + "/trajectories.csv", 1)), "trajectory,step,x,y,phi,psi");
+  const auto state = Fields(dir_ + "/trajectories.csv", 2);
+  ASSERT_EQ(state.size(), 6u);
+  EXPECT_EQ(state[0], "0");
+  EXPECT_EQ(state[1], "0");
+  EXPECT_EQ(std::stod(state[2]), first.position.x());
+  EXPECT_EQ(std::stod(state[3]), first.position.y());
+  EXPECT_EQ(std::stod(state[4]), first.phi);
+  EXPECT_EQ(std::stod(state[5]), first.psi);
+  const std::string text = ReadFile(dir_ + "/obstacles.csv");
+  const size_t at = text.find(",constant_velocity,");
+  ASSERT_NE(at, std::string::npos);
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  const auto cv = Fields(dir_ + "/obstacles.csv", line);
+  ASSERT_EQ(cv.size(), 9u);  // trajectory,obstacle,motion,x,y,radius,vx,vy,frame_dt
+  EXPECT_EQ(cv[0], "1");
+  EXPECT_EQ(std::stod(cv[3]), 200.1);
+  EXPECT_EQ(std::stod(cv[4]), 300.3);
+  EXPECT_EQ(std::stod(cv[5]), 7.5);
+  EXPECT_EQ(std::stod(cv[6]), 0.31);
+  EXPECT_EQ(std::stod(cv[7]), -0.17);
+}
+
 TEST_F(DatasetIoTest, BouncingObstacleStartingOutsideTheBoundsIsRefused) {
   WriteDataset(SmallDataset(), dir_);
   const fs::path csv = dir_ + "/obstacles.csv";
