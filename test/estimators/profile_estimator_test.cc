@@ -89,6 +89,7 @@ TEST(ProfileEstimatorTest, RecoversTheParametersFromNearTheTruth) {
 // diagonal ridge the r_obs/theta_obs crossings make, below the truth's value; what it
 // returns is then a coordinate-wise maximum, not the joint one.)
 TEST(ProfileEstimatorTest, SweepsNeverLoseAndLandNearTheTruth) {
+  int converged = 0;
   for (uint64_t seed : {1, 2, 3, 4}) {
     const auto engine = MakeEngine(SmallData(seed));
     const EstimateResult r = ProfileEstimator().Estimate(JointProblem(engine), {});
@@ -101,6 +102,7 @@ TEST(ProfileEstimatorTest, SweepsNeverLoseAndLandNearTheTruth) {
       EXPECT_GE(r.summary.trace[k].best_value, r.summary.trace[k - 1].best_value) << report;
     EXPECT_EQ(r.summary.trace.back().best_value, r.log_likelihood);
     if (r.summary.termination == TerminationType::kConverged) {
+      ++converged;
       // A coordinate-wise maximum: no threshold axis offers more.
       for (int i = 0; i < 2; ++i) {
         const ProfileCurve c = ExactProfile(engine, r.params, i, kLower[i], kUpper[i]);
@@ -110,6 +112,8 @@ TEST(ProfileEstimatorTest, SweepsNeverLoseAndLandNearTheTruth) {
       }
     }
   }
+  // The coordinate-wise check above must have run, not only been possible.
+  EXPECT_GE(converged, 3);
 }
 
 // A small window widens until the best piece lies inside it: from a start 5 and 0.05
