@@ -97,10 +97,12 @@ void ExpectIntervalsAndCorrelation(const FitResult& fit) {
   EXPECT_THAT(e.interval_method, HasSubstr("none for r_obs, theta_obs (a staircase"));
 }
 
-TEST(FitUncertaintyTest, TwoParameterFitHasIntervalsAndCorrelation) {
+TEST(FitUncertaintyTest, TwoThresholdFitHasIntervalsAndNoCorrelation) {
   const FitResult fit = FitObservationModel(SmallData(), PaperAgentModel(),
                                             ProfileFit({"r_obs", "theta_obs"}));
   EXPECT_EQ(fit.estimate.params[2], kTruth[2]);  // fixed at the recorded truth
+  // Both are thresholds: intervals, and a correlation that is NaN throughout by design
+  // (a staircase has no Hessian), which the helper checks entry by entry.
   ExpectIntervalsAndCorrelation(fit);
 }
 
