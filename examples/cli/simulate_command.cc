@@ -60,11 +60,12 @@ void AddSimulateCommand(CLI::App& app) {
                                   "; must be >= 1");
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
-    // Above these one step's noise alone would cross the world or turn the heading
-    // uniformly at random: the data would say nothing about the policy, and positions
-    // grow without bound (finite, but absurd) instead of failing.
+    // Above these one step's noise alone would cross the world (positions grow without
+    // bound, finite but absurd, instead of failing), or a turn would wrap past pi often
+    // enough (beyond 4 sigma at pi / 4: 6e-5 of the steps) that the likelihood's
+    // Gaussian, which does not wrap, misstates it.
     const Vec2 extent = s.world.bounds.max - s.world.bounds.min;
-    const double max_sigma_v = extent.norm() / s.h, max_sigma_omega = 2.0 * M_PI / s.h;
+    const double max_sigma_v = extent.norm() / s.h, max_sigma_omega = 0.25 * M_PI / s.h;
     for (const auto& [flag, sigma, max] :
          {std::tuple{"--sigma-v", args->sigma_v, max_sigma_v},
           std::tuple{"--sigma-omega", args->sigma_omega, max_sigma_omega}}) {
@@ -74,8 +75,8 @@ void AddSimulateCommand(CLI::App& app) {
       if (sigma > max)
         throw std::invalid_argument(std::string(flag) + " = " + ShortNumber(sigma) +
                                     "; must be <= " + ShortNumber(max) +
-                                    " (one step's noise would cross the world or turn "
-                                    "the heading at random)");
+                                    " (one step's noise would cross the world, or wrap "
+                                    "its turn past pi)");
     }
     if (!(args->lapse >= 0 && args->lapse < 1))
       throw std::invalid_argument("--lapse = " + std::to_string(args->lapse) +

@@ -253,13 +253,14 @@ TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {
   ExpectOneLineError(
       Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-omega inf" + out),
       "--sigma-omega = inf");
-  // Finite but absurd: the paper's world is 800 units across, a turn of 2 pi is any turn.
+  // Finite but absurd: the paper's world is 800 units across; a turn noise above pi / 4
+  // wraps past pi too often for the likelihood's unwrapped Gaussian.
   ExpectOneLineError(
       Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-v 1e300" + out),
       "--sigma-v = 1e+300; must be <= 800");
   ExpectOneLineError(
-      Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-omega 6.3" + out),
-      "--sigma-omega = 6.3; must be <= 6.28319");
+      Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-omega 0.8" + out),
+      "--sigma-omega = 0.8; must be <= 0.785398");
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --threads -2" + out),
                      "--threads = -2; must be >= 0");
   ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --threads -1"),
