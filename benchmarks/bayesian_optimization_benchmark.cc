@@ -13,6 +13,7 @@
 #include <cmath>
 
 #include "estimators/bayesian_optimization.h"
+#include "estimators/bayesian_optimization_proposal.h"
 #include "estimators/gaussian_process.h"
 #include "inference/random_stream.h"
 

@@ -1,6 +1,7 @@
 # estimators: CEM (and more), behind one interface.
 add_library(glimpse_estimators
   bayesian_optimization.cc
+  bayesian_optimization_proposal.cc
   expected_improvement.cc
   trust_region.cc
   bootstrap.cc

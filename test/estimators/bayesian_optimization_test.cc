@@ -3,6 +3,7 @@
 // objective recovered to a stated tolerance, the same seed gives the same run, the
 // options name their faults, the paper preset, the budget and the stopping reasons.
 #include "estimators/bayesian_optimization.h"
+#include "estimators/bayesian_optimization_proposal.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
