@@ -185,7 +185,16 @@ DiffusionPolicyTrainer::DiffusionPolicyTrainer(Options options) : options_(std::
 }
 
 bool IsCheckpointFile(const std::string& path) {
-  return FileStartsWith(path, std::string_view("PK\x03\x04", 4));
+  // Every zip file starts so; only the trainer's archives hold a fingerprint.
+  if (!FileStartsWith(path, std::string_view("PK\x03\x04", 4))) return false;
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path);
+    c10::IValue fingerprint;
+    return archive.try_read("fingerprint", fingerprint) && fingerprint.isString();
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 void DiffusionPolicyTrainer::CheckResumable(const Options& o) {

@@ -106,8 +106,9 @@ class DiffusionPolicyTrainer {
   Options options_;
 };
 
-// Whether the file at `path` looks like a checkpoint the trainer wrote (LibTorch's
-// archives are zip files): the only kind of file a new run may replace there.
+// Whether the file at `path` is a checkpoint the trainer wrote (a LibTorch archive with
+// the trainer's fingerprint; any other zip file is not): the only kind of file a new
+// run may replace there.
 bool IsCheckpointFile(const std::string& path);
 
 }  // namespace glimpse

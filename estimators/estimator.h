@@ -54,7 +54,8 @@ struct EstimatorOptions {
   uint64_t seed = 1;           // every random choice an estimator makes
   // The evaluation budget. CEM and BO never pass it; the profile sweeps (and Ceres's
   // hard finish, which runs them) check it between line searches and may pass it by
-  // the one under way, tens of evaluations.
+  // the one under way, tens of evaluations, and Ceres by its final evaluation of the
+  // result.
   int max_evaluations = 2000;
   // Called after each iteration with (iteration, evaluations, best value); may be empty.
   std::function<void(int, int, double)> progress;

@@ -115,6 +115,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
   summary.message = "reached max_sweeps = " + std::to_string(options_.max_sweeps);
   // Diagonal probes for when the sweeps stop moving: coordinate steps cannot follow
   // the ridge that couples r_obs and theta_obs at the cone's corner, joint ones can.
+  bool probes_cut = false;  // the budget ran out before every probe was tried
   auto probe = [&]() {
     const size_t dim = problem.estimated.size();
     if (!options_.diagonal_probes || dim < 2 || dim > 3) return false;
@@ -127,7 +128,10 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
           p[i] = std::clamp(x[i] + ((signs >> k) & 1u ? step : -step), problem.lower[i],
                             problem.upper[i]);
         }
-        if (summary.evaluations >= options.max_evaluations) return false;
+        if (summary.evaluations >= options.max_evaluations) {
+          probes_cut = true;
+          return false;
+        }
         const double v = value_at(p);
         if (v > best) {
           x = p;
@@ -197,8 +201,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
     // parameters then only drift between midpoints of one flat piece.
     const bool gained = best > before_sweep + kNoGain * std::max(1.0, std::abs(best));
     // A sweep or probes the budget cut short say nothing about convergence.
-    if (!cut_short && (moved <= options_.tolerance || !gained) && !probe() &&
-        summary.evaluations < options.max_evaluations) {
+    if (!cut_short && (moved <= options_.tolerance || !gained) && !probe() && !probes_cut) {
       summary.termination = TerminationType::kConverged;
       summary.message =
           "a full sweep moved no parameter by more than tolerance x width or gained "

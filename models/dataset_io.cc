@@ -208,8 +208,21 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
       csv.Fail(2, internal::Quoted(motion) + "; expected static, constant_velocity or replayed");
     }
   }
-  if (replayed.empty()) return;
   const std::string tracks_path = dir + "/tracks.csv";
+  // A track for an obstacle obstacles.csv does not replay would be silently ignored:
+  // the two files disagree about the world.
+  auto stray = [&](long t, long k) {
+    return DatasetError(tracks_path + ": a track for trajectory " + std::to_string(t) +
+                        " obstacle " + std::to_string(k) +
+                        ", which obstacles.csv does not list as replayed");
+  };
+  if (replayed.empty()) {
+    if (fs::exists(tracks_path)) {
+      CsvReader tracks(tracks_path, {"trajectory", "obstacle", "frame", "x", "y"});
+      if (tracks.Next()) throw stray(tracks.Integer(0), tracks.Integer(1));
+    }
+    return;
+  }
   CsvReader tracks(tracks_path, {"trajectory", "obstacle", "frame", "x", "y"});
   std::map<std::pair<long, long>, std::vector<Vec2>> centres;
   while (tracks.Next()) {
@@ -227,13 +240,7 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
     o = Obstacle::Replayed(std::move(it->second), o.frame_dt(), o.radius());
     centres.erase(it);
   }
-  // A track for an obstacle obstacles.csv does not replay would be silently ignored:
-  // the two files disagree about the world.
-  if (!centres.empty())
-    throw DatasetError(tracks_path + ": a track for trajectory " +
-                       std::to_string(centres.begin()->first.first) + " obstacle " +
-                       std::to_string(centres.begin()->first.second) +
-                       ", which obstacles.csv does not list as replayed");
+  if (!centres.empty()) throw stray(centres.begin()->first.first, centres.begin()->first.second);
 }
 
 void Append(std::string* out, const char* fmt, auto... args) {

@@ -167,8 +167,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
                                   data.info.policy + "'; --expert-labels relabels data the " +
                                   reference.policy->name() + " policy generated");
     // The demonstrations redraw what the agent detected with the reference's cone at the
-    // data's truth: data of another observation space (or dynamics) would teach the
-    // policy obstacles its own model never reported.
+    // data's truth: data of another observation space would teach the policy obstacles
+    // its own model never reported.
     // (Any dynamics and policy will do: the actions are the states' displacements.)
     const std::string space = reference.observation->space().name();
     if (data.info.observation_space != space)

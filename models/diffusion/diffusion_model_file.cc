@@ -155,7 +155,7 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
     // Absent in files written before the agent frame existed: those are world.
     const std::string frame = o.value("frame", std::string("world"));
     if (!ParsePolicyFrame(frame, &m.observation.frame))
-      throw fail("observation.frame = '" + frame + "'; this build knows 'world' and 'agent'");
+      throw fail("observation.frame = '" + frame + "'; this build knows 'world', 'agent' and 'goal'");
     const auto& n = h.at("normalizer");
     m.normalizer = ActionNormalizer(n.at("min").get<std::vector<double>>(),
                                     n.at("max").get<std::vector<double>>());

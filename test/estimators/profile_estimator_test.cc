@@ -173,6 +173,25 @@ TEST(ProfileEstimatorTest, RespectsTheEvaluationBudget) {
   }
 }
 
+// ... but a run that converged on its last evaluation of the budget has converged: the
+// budget check must not take a finished sweep for a cut one.
+TEST(ProfileEstimatorTest, ConvergenceOnTheBudgetsLastEvaluationIsConvergence) {
+  const auto engine = MakeEngine(SmallData(1));
+  for (const std::vector<int>& estimated : {std::vector<int>{0}, std::vector<int>{0, 1, 2}}) {
+    EstimationProblem p = JointProblem(engine, {42.0, 0.45, 0.7});
+    p.estimated = estimated;
+    const EstimateResult free = ProfileEstimator().Estimate(p, {});
+    ASSERT_EQ(free.summary.termination, TerminationType::kConverged) << free.summary.FullReport();
+    EstimatorOptions exact;
+    exact.max_evaluations = free.summary.evaluations;
+    const EstimateResult tight = ProfileEstimator().Estimate(p, exact);
+    EXPECT_EQ(tight.summary.termination, TerminationType::kConverged)
+        << estimated.size() << ": " << tight.summary.FullReport();
+    EXPECT_EQ(tight.params, free.params);
+    EXPECT_EQ(tight.summary.evaluations, free.summary.evaluations);
+  }
+}
+
 // ---------------------------------------------------------------------------------
 // BrentMaximum.
 

@@ -319,6 +319,20 @@ TEST_F(DatasetIoTest, ATrackForAnObstacleThatIsNotReplayedIsRefused) {
   EXPECT_THAT(error, HasSubstr("does not list as replayed"));
 }
 
+// The same where nothing at all is replayed (tracks.csv was then not even opened).
+TEST_F(DatasetIoTest, TracksWithNothingReplayedAreRefused) {
+  Dataset d = SmallDataset();
+  for (Trajectory& t : d.trajectories)
+    std::erase_if(t.world.obstacles,
+                  [](const Obstacle& o) { return o.motion() == Obstacle::Motion::kReplayed; });
+  WriteDataset(d, dir_);
+  ASSERT_FALSE(fs::exists(dir_ + "/tracks.csv"));
+  WriteFile(dir_ + "/tracks.csv", "trajectory,obstacle,frame,x,y\n0,0,0,1,1\n");
+  EXPECT_THAT(ReadError(dir_), HasSubstr("tracks.csv: a track for trajectory 0 obstacle 0"));
+  WriteFile(dir_ + "/tracks.csv", "trajectory,obstacle,frame,x,y\n");  // empty: harmless
+  EXPECT_NO_THROW(ReadDataset(dir_));
+}
+
 TEST_F(DatasetIoTest, AFolderWhereMetaJsonShouldBeIsNamed) {
   WriteDataset(SmallDataset(), dir_);
   fs::remove(dir_ + "/meta.json");

@@ -174,6 +174,13 @@ TEST(DiffusionPolicyTrainerTest, ResumedRunEndsBitIdenticalToAnUninterruptedOne)
   for (const auto& [name, t] : straight.weights)
     EXPECT_EQ(resumed.weights.at(name).values, t.values) << name;
 
+  // What a new run may replace at the checkpoint path: the trainer's own archive, not
+  // any zip file (a user's backup.zip starts with the same four bytes).
+  EXPECT_TRUE(IsCheckpointFile(o.checkpoint_path));
+  std::ofstream(dir / "backup.zip", std::ios::binary) << std::string("PK\x03\x04", 4) << "junk";
+  EXPECT_FALSE(IsCheckpointFile((dir / "backup.zip").string()));
+  EXPECT_FALSE(IsCheckpointFile((dir / "none.zip").string()));
+
   // A checkpoint made with other options is refused, naming the file.
   DiffusionPolicyTrainer::Options other = o;
   other.steps = 80;
