@@ -3,9 +3,10 @@
 // next point (2000 candidates, 3 refined by compass search, the recommendation
 // refined) with 100 observations in 3 dimensions (target: < 50 ms on 2 cores).
 //   BM_BoIterationCold   a fresh GP: no warm start
-//   BM_BoIterationWarm   warm-started from the previous fit, as inside the loop
+//   BM_BoIterationWarm   warm-started from a fit of the same points: a lower bound of
+//                        the loop's cost, where each iteration adds a point
 //
-//   build/benchmarks/bayesian_optimization_benchmark --benchmark_repetitions=10
+//   build/benchmarks/bayesian_optimization_benchmark --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true          (one command line)
 // Quote the medians.
 #include <benchmark/benchmark.h>

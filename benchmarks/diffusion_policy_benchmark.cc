@@ -28,6 +28,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <random>
 
 #include "inference/policy_rollout.h"
@@ -155,7 +156,11 @@ void BM_Rollouts(benchmark::State& state) {
   for (auto _ : state) {
     const PolicyComparison c = CompareWithReference(scenario, policy, options);
     benchmark::DoNotOptimize(c.frechet_mean);
-    decisions += 8 * 50;
+    // One decision an executed action of action_stride steps, counted from the
+    // roll-outs themselves (50 a layout while none reaches the goal).
+    for (const Trajectory& t : c.learned_trajectories)
+      decisions += std::ceil(static_cast<double>(t.states.size() - 1) /
+                             model.policy.action_stride);
   }
   state.counters["decisions_per_second"] =
       benchmark::Counter(decisions, benchmark::Counter::kIsRate);

@@ -86,6 +86,8 @@ int main(int argc, char** argv) {
   app.add_option("--plots", plots, "folder for the convergence plots (SVG)");
   app.add_option("--scenario", only_scenario, "run only this scenario");
   app.add_option("--estimator", only_estimator, "run only this estimator");
+  bool force = false;
+  app.add_flag("--force", force, "replace convergence plots already in --plots");
   CLI11_PARSE(app, argc, argv);
 
   struct Case {
@@ -107,6 +109,13 @@ int main(int argc, char** argv) {
                                                "cem+profile", "cem+ceres", "bo+ceres"};
   try {
     std::filesystem::create_directories(plots);
+    // Refused before the work, not after hours of it: a narrower run (one estimator)
+    // would replace a whole run's plots.
+    for (const Case& c : cases)
+      if ((only_scenario.empty() || c.name == only_scenario) &&
+          std::filesystem::exists(plots + "/" + c.name + ".svg") && !force)
+        throw std::runtime_error(plots + "/" + c.name +
+                                 ".svg: already exists; pass --force to replace it");
     std::printf("| scenario | estimator | parameter | truth | estimate | error | 95%% interval | evaluations | wall s |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (Case& c : cases) {
@@ -139,7 +148,7 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         rows.push_back(std::move(row));
       }
-      WriteFileAtomically(plots + "/" + c.name + ".svg", Svg(c.name, rows), true,
+      WriteFileAtomically(plots + "/" + c.name + ".svg", Svg(c.name, rows), force,
                           [](const std::string& path) { return FileStartsWith(path, "<svg"); });
     }
   } catch (const std::exception& e) {

@@ -11,7 +11,7 @@
 # the same policy). Each command's progress and errors go to a .log beside its output.
 #
 #   scripts/reproduce_policy.sh [WORKDIR] [MODEL] [SAMPLER] [STEPS] [TRAIN-POLICY FLAGS...]
-# defaults: a temporary folder, WORKDIR/policy.gdp, the model's sampler (hybrid), the
+# defaults: a temporary folder, WORKDIR/policy.gdp, the hybrid sampler (the paper's), the
 # trainer's optimiser steps (train-policy --steps); further arguments go to
 # train-policy (e.g. --frame agent). Two environment variables add flags to the other
 # commands: SIMULATE_FLAGS to the demonstrations' simulate (e.g. "--sigma-v 0.1
@@ -20,9 +20,11 @@
 #   SIMULATE_FLAGS="--sigma-v 0.1 --sigma-omega 0.01" ROLLOUT_FLAGS="--samples 5" \
 #     scripts/reproduce_policy.sh WORKDIR "" hybrid 4000 --frame agent --goal-reached-only --expert-labels
 set -euo pipefail
+# Resolved before the cd below, so relative paths are relative to where they were given.
+work=$(realpath -m "${1:-$(mktemp -d)}")
+model=$(realpath -m "${2:-$work/policy.gdp}")
+model_given=${2:-}
 cd "$(dirname "$0")/.."
-work=${1:-$(mktemp -d)}
-model=${2:-$work/policy.gdp}
 sampler=${3:-hybrid}
 steps=${4:+--steps $4}
 shift $(( $# < 4 ? $# : 4 ))
@@ -36,10 +38,20 @@ rollout_flags=${ROLLOUT_FLAGS:-}
 data="$work/paper-policy${simulate_flags:+$(printf %s "$simulate_flags" | tr -cs 'A-Za-z0-9.' '_')}"
 [ -d "$data" ] || "$glimpse" simulate --scenario paper-policy --trajectories 500 --seed 1 $simulate_flags \
   --out "$data" >/dev/null 2>"$data.log"
-if [ ! -e "$model" ]; then
+# The default model is the recipe's: one WORKDIR/policy.gdp trained with other flags
+# (a reused WORKDIR) is refused, not rolled out as if it were this recipe's.
+recipe="data=$data $steps $* --seed 1"
+if [ -e "$model" ]; then
+  if [ -z "$model_given" ] && [ "$(cat "$model.recipe" 2>/dev/null)" != "$recipe" ]; then
+    echo "reproduce_policy.sh: $model exists but was not trained with this recipe ($recipe);" \
+      "remove it or use another WORKDIR" >&2
+    exit 1
+  fi
+else
   resume=""; [ -e "$model.ckpt" ] && resume="--resume"
-  "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" $resume --json >"$work/train.json" \
-    2>"$work/train.log"
+  "$glimpse" train-policy --data "$data" --out "$model" $steps "$@" --seed 1 $resume --json \
+    >"$work/train.json" 2>"$work/train.log"
+  printf '%s\n' "$recipe" >"$model.recipe"
 fi
 
 # The training model is the dataset's recorded truth, not a constant of this script.

@@ -20,11 +20,16 @@ gtest_discover_tests(glimpse_tests DISCOVERY_TIMEOUT 60)
 # The custom-observation-model recipe, end to end: exits non-zero if the estimate of
 # the user's model is off by more than 1%.
 add_test(NAME examples.custom_observation_model COMMAND custom_observation_model 40)
-# The examples' one argument: a one-line error for anything but a positive integer.
-add_test(NAME examples.custom_observation_model.bad_argument COMMAND custom_observation_model abc)
-add_test(NAME examples.compare_estimators.bad_argument COMMAND compare_estimators 0)
-set_tests_properties(examples.custom_observation_model.bad_argument examples.compare_estimators.bad_argument
-                     PROPERTIES PASS_REGULAR_EXPRESSION "error: trajectories '[^']*' is not a positive integer")
+# The examples' one argument: a one-line error for anything but a positive integer,
+# and exit 2 (PASS_REGULAR_EXPRESSION alone would ignore the exit status, so the shell
+# prints it for the expression to match).
+foreach(example custom_observation_model compare_estimators)
+  add_test(NAME examples.${example}.bad_argument
+           COMMAND sh -c "\"$0\" $1 2>&1; echo \"exit status $?\"" $<TARGET_FILE:${example}>
+                   $<IF:$<STREQUAL:${example},compare_estimators>,0,abc>)
+  set_tests_properties(examples.${example}.bad_argument PROPERTIES PASS_REGULAR_EXPRESSION
+                       "error: trajectories '[^']*' is not a positive integer\nexit status 2")
+endforeach()
 
 # The LibTorch side: the training network against the Eigen forward pass, and the
 # trainer (loss, reproduction of demonstrations, resume).
