@@ -67,7 +67,7 @@ TEST(GaussianProcessTest, MatchesItsFormulasWrittenOutByHand) {
                         0.5 * n * std::log(2.0 * M_PI);
   EXPECT_NEAR(gp.log_marginal_likelihood(), log_ml, 1e-10);
   EXPECT_NEAR(gp.LogMarginalLikelihood(h), log_ml, 1e-10);
-  for (const Eigen::Vector2d point : {Eigen::Vector2d(0.3, 0.5), Eigen::Vector2d(0.8, 0.3),
+  for (const Eigen::Vector2d& point : {Eigen::Vector2d(0.3, 0.5), Eigen::Vector2d(0.8, 0.3),
                                       Eigen::Vector2d(1.5, -0.2)}) {
     Eigen::VectorXd ks(n);
     for (int i = 0; i < n; ++i) ks(i) = kernel(point, x.row(i).transpose());
