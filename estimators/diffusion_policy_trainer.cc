@@ -220,7 +220,11 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
                                 "; the network has " + std::to_string(o.unet.horizon));
   // Its folder now, not at the first checkpoint, a validation interval of work later.
   if (!o.checkpoint_path.empty())
-    CheckFileOutput(o.checkpoint_path, /*overwrite=*/true, IsCheckpointFile);
+    // Resuming, ReadCheckpoint below refuses anything but a checkpoint before a byte is
+    // written: the 74 MB archive is read once for that, not twice.
+    CheckFileOutput(o.checkpoint_path, /*overwrite=*/true,
+                    o.resume ? MayReplace([](const std::string&) { return true; })
+                             : MayReplace(IsCheckpointFile));
   torch::set_num_threads(ResolvedThreads(o));
   if (o.keep_freed_memory) KeepFreedMemoryForReuse();  // speed only: no bits change
   if (o.blas_threads > 0) SetOpenBlasThreads(o.blas_threads);

@@ -98,18 +98,20 @@ FitResult FitObservationModel(std::shared_ptr<const Dataset> data, const AgentMo
     problem.estimated.push_back(i);
     fit.estimated.push_back(name);
   }
+  const auto is_estimated = [&](const std::string& name) {
+    return std::find(options.parameters.begin(), options.parameters.end(), name) !=
+           options.parameters.end();
+  };
   for (const auto& [name, range] : options.bounds) {
     if (FindParameter(specs, name) < 0)
       throw std::invalid_argument("bounds given for unknown parameter '" + name + "'");
     // Refused, as a start is: the parameter is fixed at the truth, and bounds that did
     // not hold it would be silently ignored.
-    if (std::find(options.parameters.begin(), options.parameters.end(), name) ==
-        options.parameters.end())
+    if (!is_estimated(name))
       throw std::invalid_argument("bounds given for '" + name + "', which is not being estimated");
   }
   for (const auto& [name, value] : options.start)
-    if (std::find(options.parameters.begin(), options.parameters.end(), name) ==
-        options.parameters.end())
+    if (!is_estimated(name))
       throw std::invalid_argument("start given for '" + name + "', which is not being estimated");
 
   std::vector<size_t> bounded;  // estimated parameters whose bounds the user gave

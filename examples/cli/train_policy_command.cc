@@ -79,17 +79,22 @@ void AddTrainPolicyCommand(CLI::App& app) {
   cmd->add_flag("--json", args->json, "print the training summary as JSON");
   cmd->callback([args]() {
     const std::string checkpoint = args->checkpoint.empty() ? args->out + ".ckpt" : args->checkpoint;
+    // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
+    // First of all, so that no later step (the checkpoint check below reads an archive
+    // through LibTorch) can come before it.
+    const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
+    UseTrainingKernels(cap);
     // Refuse before the work, not after it.
     CheckFileOutput(args->out, args->force, IsDiffusionModelFile);
     if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
       throw std::runtime_error(checkpoint +
                                ": a checkpoint exists; pass --resume to continue it or --force "
                                "to start again");
-    // Its folder, not a folder itself, and a checkpoint if it exists.
-    CheckFileOutput(checkpoint, /*overwrite=*/true, IsCheckpointFile);
-    // Before any LibTorch operator: the cap cannot be applied once kernels are chosen.
-    const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
-    UseTrainingKernels(cap);
+    // Its folder, not a folder itself, and a checkpoint if it exists; when resuming,
+    // CheckResumable below reads it (and refuses anything else) once, not twice.
+    CheckFileOutput(checkpoint, /*overwrite=*/true,
+                    args->resume ? MayReplace([](const std::string&) { return true; })
+                                 : MayReplace(IsCheckpointFile));
     DiffusionPolicyTrainer::Options o;
     o.steps = args->steps;
     o.batch_size = args->batch_size;
