@@ -148,6 +148,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
     double moved = 0.0;
     bool cut_short = false;  // the budget ran out before every parameter was swept
     sweep_start = x;
+    std::vector<bool> line_searched(x.size(), false);
     for (int i : problem.estimated) {
       if (summary.evaluations >= options.max_evaluations) {
         cut_short = true;
@@ -168,6 +169,7 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
         };
         x[i] = BrentMaximum(f, lo, hi, options_.line_search_tolerance * width,
                             &summary.evaluations);
+        line_searched[i] = true;
         // A move within the line search's own resolution is no move.
         if (std::abs(x[i] - before) <= 2.0 * options_.line_search_tolerance * width) {
           continue;
@@ -176,6 +178,25 @@ EstimateResult ProfileEstimator::DoEstimate(const EstimationProblem& problem,
       moved = std::max(moved, std::abs(x[i] - before) / width);
     }
     best = value_at(x);
+    // Brent finds a local maximum of its bracket, which on a likelihood with two modes
+    // can lie below the point the sweep started from. The exact threshold sweeps never
+    // lose (each profile holds its start), so such a sweep keeps their moves and undoes
+    // the line searches': one more evaluation, only then. Should that still lose (an
+    // objective other than the engine's likelihood), the whole sweep is undone.
+    if (best < before_sweep) {
+      bool all_undone = true;
+      for (int i : problem.estimated) {
+        if (line_searched[i]) x[i] = sweep_start[i];
+        all_undone = all_undone && x[i] == sweep_start[i];
+      }
+      best = all_undone ? before_sweep : value_at(x);
+      if (best < before_sweep) x = sweep_start, best = before_sweep;
+      moved = 0.0;
+      for (int i : problem.estimated) {
+        const double width = problem.upper[i] - problem.lower[i];
+        moved = std::max(moved, std::abs(x[i] - sweep_start[i]) / width);
+      }
+    }
     // Hooke-Jeeves pattern moves: repeat the sweep's displacement, doubling it while
     // that pays, so a ridge the axes cross at a slant is followed in a few sweeps.
     if (moved > options_.tolerance) {

@@ -4,10 +4,13 @@
 // threshold (r_obs, theta_obs of the cone) is set to the midpoint of the best piece of
 // its exact profile (inference/profile_likelihood.h) with the others held; any other
 // parameter (p_obs, on which the likelihood is smooth) is maximised by Brent's line
-// search. After each sweep Hooke-Jeeves pattern moves repeat the sweep's
-// displacement, doubling it while that pays; when a sweep moves or gains nothing,
-// diagonal probes (every sign combination at 1e-3 .. 1e-6 of the widths) look for the
-// ridge that couples r_obs and theta_obs, and sweeping resumes from any improvement.
+// search. Brent's maximum is local: where it lies below the sweep's start (two modes
+// in p_obs), the line searches' moves are undone and the threshold moves kept, so no
+// sweep ever lowers the value. After each sweep Hooke-Jeeves pattern moves repeat the
+// sweep's displacement, doubling it while that pays; when a sweep moves or gains
+// nothing, diagonal probes (every sign combination at 1e-3 .. 1e-6 of the widths) look
+// for the ridge that couples r_obs and theta_obs, and sweeping resumes from any
+// improvement.
 // Otherwise it stops. It finds the exact maximiser along each axis, so it is the
 // natural last stage of a chain (cem+profile): a global method brings it near, the
 // sweep makes it exact.

@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -190,6 +191,52 @@ TEST(ProfileEstimatorTest, ConvergenceOnTheBudgetsLastEvaluationIsConvergence) {
     EXPECT_EQ(tight.params, free.params);
     EXPECT_EQ(tight.summary.evaluations, free.summary.evaluations);
   }
+}
+
+// Brent's line search finds a local maximum of its bracket. On p_obs in [0.3, 1] it
+// starts golden-ratio in, at 0.567, inside the basin of a low mode at 0.5; the start,
+// 0.95, is the top of the higher one. The sweep must not hand back the lower mode.
+TEST(ProfileEstimatorTest, ASweepThatWouldLoseIsUndone) {
+  const auto engine = MakeEngine(SmallData(1));
+  EstimationProblem p = JointProblem(engine, {40.0, 0.45, 0.95});
+  p.estimated = {2};
+  p.objective = [](const std::vector<double>& x) {
+    const double low = -10.0 * (x[2] - 0.5) * (x[2] - 0.5);
+    const double high = 1.0 - 400.0 * (x[2] - 0.95) * (x[2] - 0.95);
+    return ObjectiveValue{std::max(low, high), 0.0};
+  };
+  // The line search alone lands on the low mode, below the start's value of 1.
+  int evaluations = 0;
+  const double line = BrentMaximum([&](double v) { return p.objective({40.0, 0.45, v}).value; },
+                                   0.3, 1.0, kLineSearchTolerance, &evaluations);
+  ASSERT_NEAR(line, 0.5, 1e-6);
+  const EstimateResult r = ProfileEstimator().Estimate(p, {});
+  EXPECT_EQ(r.params[2], 0.95) << r.summary.FullReport();
+  EXPECT_EQ(r.log_likelihood, 1.0);
+  EXPECT_EQ(r.summary.termination, TerminationType::kConverged) << r.summary.FullReport();
+}
+
+// The same trap under the likelihood, all three estimated: the bimodal term in p_obs
+// dominates and is constant along the cone's parameters, so the threshold sweeps still
+// climb. A losing sweep keeps their moves and undoes only the line search's.
+TEST(ProfileEstimatorTest, ALosingSweepKeepsItsThresholdMoves) {
+  const auto engine = MakeEngine(SmallData(1));
+  const auto bumps = [](double p) {
+    return 1e6 * std::max(-10.0 * (p - 0.5) * (p - 0.5), 1.0 - 400.0 * (p - 0.95) * (p - 0.95));
+  };
+  EstimationProblem p = JointProblem(engine, {kNearTruth[0], kNearTruth[1], 0.95});
+  p.objective = [&engine, bumps](const std::vector<double>& x) {
+    return ObjectiveValue{engine.Evaluate(x).log_likelihood + bumps(x[2]), 0.0};
+  };
+  const double at_start = p.objective(p.start).value;
+  const EstimateResult r = ProfileEstimator().Estimate(p, {});
+  const std::string report = r.summary.FullReport();
+  EXPECT_NEAR(r.params[2], 0.95, 1e-3) << report;
+  EXPECT_NEAR(r.params[0], kTruth[0], kConeRelativeTolerance * kTruth[0]) << report;
+  EXPECT_NEAR(r.params[1], kTruth[1], kConeRelativeTolerance * kTruth[1]) << report;
+  EXPECT_GT(r.log_likelihood, at_start);
+  for (size_t k = 1; k < r.summary.trace.size(); ++k)
+    EXPECT_GE(r.summary.trace[k].best_value, r.summary.trace[k - 1].best_value) << k;
 }
 
 // ---------------------------------------------------------------------------------
