@@ -11,6 +11,7 @@
 
 #include "estimators/bayesian_optimization_proposal.h"
 #include "estimators/trust_region.h"
+#include "models/error_text.h"
 
 namespace glimpse {
 namespace {
@@ -47,7 +48,7 @@ std::string Format(const char* format, double a, double b = 0.0) {
 bool BayesianOptimization::Options::IsValid(std::string* why) const {
   auto fail = [why](const std::string& m) { return *why = m, false; };
   auto integer = [](const char* name, int v, const char* rule) {
-    return std::string(name) + " = " + std::to_string(v) + "; " + rule;
+    return std::string(name) + " = " + ShownNumber(v) + "; " + rule;
   };
   if (initial_points < 0)
     return fail(integer("initial_points", initial_points, "must be >= 0 (0: 2 dim + 2)"));

@@ -1,8 +1,10 @@
 #include "inference/evaluation.h"
 
 #include <atomic>
+#include <cmath>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 
 #include "inference/frechet_distance.h"
@@ -46,6 +48,9 @@ EvaluationResult EvaluateEstimate(const Dataset& data, const AgentModel& model,
     result.per_trajectory[i] =
         NormalizedFrechet(Positions(original.states), Positions(regenerated),
                           original.world.start.position, original.world.goal);
+    if (!std::isfinite(result.per_trajectory[i]))
+      throw std::invalid_argument("evaluate: trajectory " + std::to_string(i) +
+                                  ": its distance to the regenerated one overflows");
     const size_t n = ++done;
     if (options.progress && (n % 25 == 0 || n == data.trajectories.size())) {
       std::lock_guard<std::mutex> lock(progress_mutex);

@@ -9,6 +9,7 @@
 #include "inference/random_stream.h"
 #include "inference/step_term.h"
 #include "inference/subset_marginal.h"
+#include "models/error_text.h"
 
 namespace glimpse {
 
@@ -112,7 +113,7 @@ void TrajectoryLikelihood::RequireInBox(std::span<const double> params) const {
                                 " parameters, got " + std::to_string(params.size()));
   for (size_t i = 0; i < specs.size(); ++i)
     if (!(params[i] >= lower_[i] && params[i] <= upper_[i]))
-      throw std::invalid_argument(specs[i].name + " = " + std::to_string(params[i]) +
+      throw std::invalid_argument(specs[i].name + " = " + ShownNumber(params[i]) +
                                   " is outside the engine's box [" +
                                   std::to_string(lower_[i]) + ", " +
                                   std::to_string(upper_[i]) + "]");

@@ -6,6 +6,7 @@ add_library(glimpse_models
   cone_observation_space.cc
   observation_space_check.cc
   csv_reader.cc
+  error_text.cc
   dataset_io.cc
   obstacle.cc
   observation_model.cc

@@ -25,6 +25,10 @@ bool ActionNoise::IsValidForScoring(int dim, std::string* why) const {
   return true;
 }
 
+std::array<double, 3> MaxRecordedSigma(double diagonal, double h) {
+  return {diagonal / h, 0.25 * kPi / h, diagonal / h};
+}
+
 double ActionNoise::LogDensity(const Action& u, const Action& mean, int dim) const {
   double log_gauss = 0.0;
   for (int k = 0; k < dim; ++k) {

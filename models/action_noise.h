@@ -47,4 +47,17 @@ struct ActionNoise {
 // Scoring noise for noise-free unicycle data: 1e-3 on v, 1e-4 on omega, no lapse.
 ActionNoise DefaultScoringNoise();
 
+// The largest sigma per action entry (v, omega, and the third) that `simulate` draws
+// and a dataset may record, at step h in a world whose diagonal is `diagonal`: one
+// diagonal a step on v and the third entry, pi / 4 a step on omega. Above them one
+// step's noise alone would cross the world (positions grow without bound, finite but
+// absurd, instead of failing), or a turn would wrap past pi often enough (beyond 4
+// sigma at pi / 4: 6e-5 of the steps) that the likelihood's Gaussian, which does not
+// wrap, misstates it.
+std::array<double, 3> MaxRecordedSigma(double diagonal, double h);
+
+// A recorded sigma is 0 (noise-free) or at least this: below it the squared residual
+// of a step, rounding alone, over sigma^2 overflows and every likelihood is -inf.
+inline constexpr double kMinRecordedSigma = 1e-9;
+
 }  // namespace glimpse

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "models/error_text.h"
 #include "models/geometry.h"
 
 namespace glimpse {
@@ -52,9 +53,9 @@ class ConeMembership final : public Membership {
 
 void CheckCone(double r_obs, double theta_obs) {
   if (!(r_obs > 0.0) || !std::isfinite(r_obs))
-    throw std::invalid_argument("r_obs = " + std::to_string(r_obs) + "; must be > 0");
+    throw std::invalid_argument("r_obs = " + ShownNumber(r_obs) + "; must be > 0");
   if (!(theta_obs > 0.0 && theta_obs <= kPi))
-    throw std::invalid_argument("theta_obs = " + std::to_string(theta_obs) +
+    throw std::invalid_argument("theta_obs = " + ShownNumber(theta_obs) +
                                 "; must be in (0, pi]");
 }
 

@@ -2,10 +2,12 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "models/dataset_io.h"
+#include "models/error_text.h"
 
 namespace glimpse::internal {
 namespace {
@@ -27,24 +29,28 @@ std::vector<std::string_view> Split(std::string_view line) {
 // Appended rather than "'" + std::string(field): GCC 12 warns (-Wrestrict, a false
 // positive) on the insert at offset 0 that operator+(const char*, string&&) inlines.
 std::string Quoted(std::string_view field) {
-  return std::string("'").append(field).append("'");
+  return std::string("'").append(Printable(field)).append("'");
 }
 
 CsvReader::CsvReader(const std::string& path, std::vector<std::string> columns)
     : path_(path), columns_(std::move(columns)) {
+  if (std::filesystem::is_directory(path))
+    throw DatasetError(path + ": is a folder, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw DatasetError(path + ": cannot open file");
   std::ostringstream buffer;
   buffer << in.rdbuf();
   data_ = buffer.str();
+  // Spreadsheets save CSV with a UTF-8 byte-order mark; pandas reads past it too.
+  if (data_.starts_with("\xEF\xBB\xBF")) data_.erase(0, 3);
   const size_t end = data_.find('\n');
   std::string_view header(data_.data(), end == std::string::npos ? data_.size() : end);
   if (!header.empty() && header.back() == '\r') header.remove_suffix(1);
   std::string expected;
   for (const std::string& c : columns_) expected += (expected.empty() ? "" : ",") + c;
   if (header != expected)
-    throw DatasetError(path + ":1: header is '" + std::string(header) + "'; expected '" +
-                       expected + "'");
+    throw DatasetError(path + ":1: header is " + Quoted(header) + "; expected '" + expected +
+                       "'");
   pos_ = end == std::string::npos ? data_.size() : end + 1;
 }
 

@@ -11,8 +11,10 @@
 #include <string_view>
 #include <vector>
 
+#include "models/action_noise.h"
 #include "models/atomic_output.h"
 #include "models/csv_reader.h"
+#include "models/error_text.h"
 
 namespace glimpse {
 namespace fs = std::filesystem;
@@ -22,6 +24,16 @@ using internal::CsvReader;
 namespace {
 
 constexpr int kFormatVersion = 1;
+// How far outside the world's bounds, in world diagonals, a recorded position may lie.
+// Agents and replayed obstacles may leave the world; a point a million diagonals out is
+// a corrupt file, and squared distances to it would overflow.
+constexpr double kMaxDiagonalsOutside = 1e6;
+
+bool FarOutside(const Box& bounds, const Vec2& p) {
+  const double margin = kMaxDiagonalsOutside * (bounds.max - bounds.min).norm();
+  return !(p.x() >= bounds.min.x() - margin && p.x() <= bounds.max.x() + margin &&
+           p.y() >= bounds.min.y() - margin && p.y() <= bounds.max.y() + margin);
+}
 
 // Typed access to meta.json with messages naming the field.
 class Meta {
@@ -75,11 +87,16 @@ class Meta {
 
 DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* count) {
   if (fs::is_directory(path)) throw DatasetError(path + ": is a folder, not a file");
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw DatasetError(path + ": cannot open file (is this a glimpse dataset folder?)");
+  std::ostringstream text;
+  text << in.rdbuf();
+  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
+  if (text.str().find('\0') != std::string::npos)
+    throw DatasetError(path + ": malformed JSON: a NUL byte in the text");
   json j;
   try {
-    j = json::parse(in);
+    j = json::parse(text.str());
   } catch (const json::exception& e) {
     throw DatasetError(path + ": malformed JSON: " + std::string(e.what()));
   }
@@ -108,18 +125,6 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   const json& truth = meta.At("truth");
   if (!truth.is_object()) meta.Fail("truth", "must be an object");
   for (const auto& [name, value] : truth.items()) info.truth[name] = meta.Number("truth." + name);
-  const auto sigma = meta.Numbers("noise.sigma", 3);
-  const auto lo = meta.Numbers("noise.lapse_lower", 3);
-  const auto hi = meta.Numbers("noise.lapse_upper", 3);
-  for (int k = 0; k < 3; ++k) {
-    if (sigma[k] < 0.0) meta.Fail("noise.sigma", "must be >= 0");
-    info.noise.sigma[k] = sigma[k];
-    info.noise.lapse_lower[k] = lo[k];
-    info.noise.lapse_upper[k] = hi[k];
-  }
-  info.noise.lapse = meta.Number("noise.lapse");
-  if (!(info.noise.lapse >= 0.0 && info.noise.lapse < 1.0))
-    meta.Fail("noise.lapse", "must be in [0, 1)");
 
   const auto bounds = meta.Numbers("world.bounds", 4);
   const auto start = meta.Numbers("world.start", 4);
@@ -132,7 +137,32 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   world_template->start.psi = start[3];
   world_template->goal = Vec2(goal[0], goal[1]);
   world_template->goal_tolerance = meta.Number("world.goal_tolerance");
-  if (!(world_template->goal_tolerance >= 0.0)) meta.Fail("world.goal_tolerance", "must be >= 0");
+  const double diagonal = (world_template->bounds.max - world_template->bounds.min).norm();
+  if (!(world_template->goal_tolerance >= 0.0 && world_template->goal_tolerance <= diagonal))
+    meta.Fail("world.goal_tolerance", "must be in [0, the world's diagonal " +
+                                          ShownNumber(diagonal) + "]");
+
+  const auto sigma = meta.Numbers("noise.sigma", 3);
+  const auto lo = meta.Numbers("noise.lapse_lower", 3);
+  const auto hi = meta.Numbers("noise.lapse_upper", 3);
+  const auto max_sigma = MaxRecordedSigma(diagonal, info.h);
+  for (int k = 0; k < 3; ++k) {
+    if (!(sigma[k] == 0.0 || (sigma[k] >= kMinRecordedSigma && sigma[k] <= max_sigma[k])))
+      meta.Fail("noise.sigma", "entry " + std::to_string(k) + " is " + ShownNumber(sigma[k]) +
+                                   "; must be 0 or in [" + ShownNumber(kMinRecordedSigma) +
+                                   ", " + ShownNumber(max_sigma[k]) + "] (as simulate allows)");
+    info.noise.sigma[k] = sigma[k];
+    info.noise.lapse_lower[k] = lo[k];
+    info.noise.lapse_upper[k] = hi[k];
+  }
+  info.noise.lapse = meta.Number("noise.lapse");
+  if (!(info.noise.lapse >= 0.0 && info.noise.lapse < 1.0))
+    meta.Fail("noise.lapse", "must be in [0, 1)");
+  // The lapse term is uniform on its box: an empty box has no density.
+  for (int k = 0; k < 3 && info.noise.lapse > 0.0; ++k)
+    if (!(hi[k] > lo[k]))
+      meta.Fail("noise.lapse_upper", "entry " + std::to_string(k) +
+                                         " must exceed noise.lapse_lower's when noise.lapse > 0");
   const double n = meta.Number("trajectories");
   if (!(n >= 1.0) || n != std::floor(n)) meta.Fail("trajectories", "must be a positive integer");
   // Every trajectory has rows in trajectories.csv, each at least "0,0,0,0,0,0\n": a count
@@ -160,10 +190,26 @@ void ReadStates(const std::string& path, Dataset* data) {
     auto& states = data->trajectories[t].states;
     if (csv.Integer(1) != static_cast<long>(states.size()))
       csv.Fail(1, "expected step " + std::to_string(states.size()));
+    if (static_cast<long>(states.size()) > data->info.max_steps)
+      csv.Fail(1, "trajectory " + std::to_string(t) + " is longer than meta.json's max_steps (" +
+                      std::to_string(data->info.max_steps) + ")");
     AgentState s;
     s.position = Vec2(csv.Number(2), csv.Number(3));
+    if (FarOutside(data->trajectories[t].world.bounds, s.position))
+      csv.Fail(2, "the position lies more than a million world diagonals outside world.bounds");
     s.phi = csv.Number(4);
     s.psi = csv.Number(5);
+    if (states.empty()) {
+      // Evaluation regenerates each trajectory from the world's start: one that began
+      // elsewhere would be compared with a path it never took.
+      const AgentState& start = data->trajectories[t].world.start;
+      const double tolerance = 1e-6 * (1.0 + start.position.norm());
+      if ((s.position - start.position).norm() > tolerance ||
+          std::abs(WrapAngle(s.phi - start.phi)) > 1e-6 ||
+          std::abs(WrapAngle(s.psi - start.psi)) > 1e-6)
+        csv.FailRow("trajectory " + std::to_string(t) +
+                    " does not start at meta.json's world.start");
+    }
     states.push_back(s);
   }
   for (size_t t = 0; t < data->trajectories.size(); ++t)
@@ -186,8 +232,14 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
     if (csv.Integer(1) != static_cast<long>(w.obstacles.size()))
       csv.Fail(1, "expected obstacle " + std::to_string(w.obstacles.size()));
     const Vec2 c(csv.Number(3), csv.Number(4));
+    if (FarOutside(w.bounds, c))
+      csv.Fail(3, "the centre lies more than a million world diagonals outside world.bounds");
     const double radius = csv.Number(5);
-    if (!(radius >= 0.0)) csv.Fail(5, "must be >= 0");
+    if (!(radius >= 0.0 && radius <= (w.bounds.max - w.bounds.min).norm()))
+      csv.Fail(5, "must be in [0, the world's diagonal]");
+    // Every column is a number in every row, even where the motion ignores it: a
+    // letter in one is a damaged file, not a default.
+    for (size_t i : {6, 7, 8}) csv.Number(i);
     const std::string_view motion = csv.Text(2);
     if (motion == "static") {
       w.obstacles.push_back(Obstacle::Static(c, radius));
@@ -230,6 +282,10 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
     if (tracks.Integer(2) != static_cast<long>(track.size()))
       tracks.Fail(2, "expected frame " + std::to_string(track.size()));
     track.emplace_back(tracks.Number(3), tracks.Number(4));
+    const long t = tracks.Integer(0);
+    if (t >= 0 && t < static_cast<long>(data->trajectories.size()) &&
+        FarOutside(data->trajectories[t].world.bounds, track.back()))
+      tracks.Fail(3, "the centre lies more than a million world diagonals outside world.bounds");
   }
   for (const auto& [t, k] : replayed) {
     auto it = centres.find({t, k});

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "models/detection.h"
+#include "models/error_text.h"
 
 namespace glimpse {
 
@@ -32,7 +33,7 @@ std::unique_ptr<DetectionFunction> ObservationModel::Bind(
       throw std::invalid_argument(parameters_[i].name + " is not finite");
   const double p_obs = params.back();
   if (!(p_obs >= 0.0 && p_obs <= 1.0))
-    throw std::invalid_argument("p_obs = " + std::to_string(p_obs) + "; must be in [0, 1]");
+    throw std::invalid_argument("p_obs = " + ShownNumber(p_obs) + "; must be in [0, 1]");
   return std::make_unique<DetectionFunction>(
       space_->Bind(params.first(params.size() - 1)), p_obs);
 }

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "models/error_text.h"
 #include "models/geometry.h"
 
 namespace glimpse {
@@ -173,7 +174,7 @@ std::vector<std::string> CheckObservationSpace(
             report.Fail("MembershipThreshold", [&] {
               return "says " + specs[i].name + " >= " + std::to_string(*tau) + " for " +
                      Disc(o) + " at " + Vector(point) + ", but the weight at " +
-                     specs[i].name + " = " + std::to_string(probe[i]) + " is " +
+                     specs[i].name + " = " + ShownNumber(probe[i]) + " is " +
                      std::to_string(got);
             });
         }

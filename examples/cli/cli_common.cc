@@ -7,7 +7,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
+
+#include "models/error_text.h"
 
 namespace glimpse::cli {
 
@@ -171,11 +174,16 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
                                                const std::map<std::string, double>& truth) {
   if (std::filesystem::is_directory(path))
     throw std::runtime_error(path + ": is a folder, not an estimate file");
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open estimate file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
+  if (text.str().find('\0') != std::string::npos)
+    throw std::runtime_error(path + ": malformed JSON: a NUL byte in the text");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text.str());
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(path + ": malformed JSON: " + e.what());
   }
@@ -184,7 +192,8 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
   const nlohmann::json& e = j["estimate"];
   for (const auto& [key, value] : e.items())
     if (std::find(names.begin(), names.end(), key) == names.end())
-      throw std::runtime_error(path + ": field 'estimate." + key + "' is not a model parameter");
+      throw std::runtime_error(path + ": field 'estimate." + Printable(key) +
+                               "' is not a model parameter");
   std::vector<double> params;
   for (const std::string& name : names) {
     if (e.contains(name)) {
@@ -241,6 +250,14 @@ void RequireDataOfModel(const Dataset& data, const AgentModel& model, const std:
   if (data.info.policy != policy)
     throw std::invalid_argument(meta + ": field 'policy' is '" + data.info.policy +
                                 "'; this command's model acts with '" + policy + "'");
+  // A misspelt name would otherwise be ignored, and its parameter taken as unknown.
+  for (const auto& [name, value] : data.info.truth) {
+    bool known = false;
+    for (const ParameterSpec& s : model.observation->parameters()) known |= s.name == name;
+    if (!known)
+      throw std::invalid_argument(meta + ": field 'truth." + Printable(name) +
+                                  "' is not a parameter of this command's model");
+  }
   std::vector<double> truth;
   for (const ParameterSpec& s : model.observation->parameters()) {
     const auto t = data.info.truth.find(s.name);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <stdexcept>
 
 #include "examples/cli/cli_common.h"
 #include "models/atomic_output.h"
@@ -88,6 +89,10 @@ void AddEstimateCommand(CLI::App& app) {
     options.bootstrap_options.seed = args->bootstrap_seed;
     MakeEstimator(options.estimator);  // unknown names fail before the engine is built
     const FitResult fit = FitObservationModel(data, model, options);
+    if (!std::isfinite(fit.estimate.log_likelihood))
+      throw std::runtime_error(args->data + ": no parameter value in the bounds gives a finite "
+                               "log-likelihood (" + fit.estimate.summary.message +
+                               "); nothing written");
     const nlohmann::json j = FitToJson(fit, data->trajectories.size());
     if (!args->out.empty())
       WriteFileAtomically(args->out, j.dump(2) + "\n", args->force, IsEstimateFile);

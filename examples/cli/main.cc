@@ -11,6 +11,7 @@
 #include <exception>
 
 #include "examples/cli/cli_common.h"
+#include "models/error_text.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"glimpse: estimate what an agent can perceive from how it moves"};
@@ -29,7 +30,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "glimpse: error: %s (see --help)\n", e.what());
     return e.get_exit_code();
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "glimpse: error: %s\n", e.what());
+    // Messages quote users' text: escaped, a newline in it cannot split the line.
+    std::fprintf(stderr, "glimpse: error: %s\n",
+                 glimpse::Printable(e.what(), std::string::npos).c_str());
     return 1;
   }
   return 0;

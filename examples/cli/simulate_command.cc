@@ -7,18 +7,11 @@
 
 #include "examples/cli/cli_common.h"
 #include "inference/simulator.h"
+#include "models/action_noise.h"
 #include "models/dataset_io.h"
+#include "models/error_text.h"
 
 namespace glimpse::cli {
-namespace {
-
-std::string ShortNumber(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", x);
-  return buffer;
-}
-
-}  // namespace
 
 void AddSimulateCommand(CLI::App& app) {
   struct Args {
@@ -60,26 +53,26 @@ void AddSimulateCommand(CLI::App& app) {
                                   "; must be >= 1");
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
-    // Above these one step's noise alone would cross the world (positions grow without
-    // bound, finite but absurd, instead of failing), or a turn would wrap past pi often
-    // enough (beyond 4 sigma at pi / 4: 6e-5 of the steps) that the likelihood's
-    // Gaussian, which does not wrap, misstates it.
-    const Vec2 extent = s.world.bounds.max - s.world.bounds.min;
-    const double max_sigma_v = extent.norm() / s.h, max_sigma_omega = 0.25 * M_PI / s.h;
+    const auto max_sigma =
+        MaxRecordedSigma((s.world.bounds.max - s.world.bounds.min).norm(), s.h);
     for (const auto& [flag, sigma, max] :
-         {std::tuple{"--sigma-v", args->sigma_v, max_sigma_v},
-          std::tuple{"--sigma-omega", args->sigma_omega, max_sigma_omega}}) {
+         {std::tuple{"--sigma-v", args->sigma_v, max_sigma[0]},
+          std::tuple{"--sigma-omega", args->sigma_omega, max_sigma[1]}}) {
       if (!(std::isfinite(sigma) && sigma >= 0))
-        throw std::invalid_argument(std::string(flag) + " = " + std::to_string(sigma) +
+        throw std::invalid_argument(std::string(flag) + " = " + ShownNumber(sigma) +
                                     "; must be finite and >= 0");
+      if (sigma > 0.0 && sigma < kMinRecordedSigma)
+        throw std::invalid_argument(std::string(flag) + " = " + ShownNumber(sigma) +
+                                    "; must be 0 (none) or >= " +
+                                    ShownNumber(kMinRecordedSigma));
       if (sigma > max)
-        throw std::invalid_argument(std::string(flag) + " = " + ShortNumber(sigma) +
-                                    "; must be <= " + ShortNumber(max) +
+        throw std::invalid_argument(std::string(flag) + " = " + ShownNumber(sigma) +
+                                    "; must be <= " + ShownNumber(max) +
                                     " (one step's noise would cross the world, or wrap "
                                     "its turn past pi)");
     }
     if (!(args->lapse >= 0 && args->lapse < 1))
-      throw std::invalid_argument("--lapse = " + std::to_string(args->lapse) +
+      throw std::invalid_argument("--lapse = " + ShownNumber(args->lapse) +
                                   "; must be in [0, 1)");
     RequireThreads(args->threads);
     // Fail before the work, not after it.

@@ -134,8 +134,9 @@ TEST_F(CliTest, EstimateNamesTheBadFileAndField) {
   ExpectOneLineError(Glimpse("estimate --data " + truncated.string()), "truncated");
   const auto malformed = Corrupted("malformed", "meta.json", "{\"format\": ");
   ExpectOneLineError(Glimpse("estimate --data " + malformed.string()), "meta.json");
+  // The header and the first state only.
   const auto one_state = Corrupted("one_state", "trajectories.csv",
-                                   good.substr(0, good.find('\n') + 1) + "0,0,1,1,0,0\n");
+                                   good.substr(0, good.find('\n', good.find('\n') + 1) + 1));
   ExpectOneLineError(Glimpse("estimate --data " + one_state.string()), "needs at least 2");
 }
 
