@@ -9,6 +9,11 @@ namespace glimpse {
 
 double DiscreteFrechet(std::span<const Vec2> a, std::span<const Vec2> b) {
   if (a.empty() || b.empty()) throw std::invalid_argument("Frechet distance of an empty curve");
+  // The max and min below drop NaN, which would make a NaN curve look identical.
+  for (std::span<const Vec2> c : {a, b})
+    for (const Vec2& p : c)
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y()))
+        throw std::invalid_argument("Frechet distance of a curve with a non-finite point");
   const size_t m = b.size();
   std::vector<double> row(m);
   std::vector<double> bx(m), by(m);

@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 
 #include "inference/frechet_distance.h"
@@ -55,9 +56,17 @@ class Rollout {
     ++decision_;
     const int keep = model_.observation.observation_steps;
     for (int k = 0; k < model_.policy.executed_actions && !done_; ++k) {
+      // A model whose weights or normaliser overflow plans NaN or infinite moves; a
+      // roll-out through them has no distance to anything, so it stops here.
+      if (!std::isfinite(actions[3 * k]) || !std::isfinite(actions[3 * k + 1]) ||
+          !std::isfinite(actions[3 * k + 2]))
+        Fail("planned a non-finite action");
       done_ = ExecuteDisplacement(world_, Vec2(actions[3 * k], actions[3 * k + 1]),
                                   actions[3 * k + 2], model_.policy.action_stride,
                                   model_.policy.body_fixed_sensor, max_steps_, t_, states_);
+      const AgentState& reached = states_.back();
+      if (!std::isfinite(reached.position.x()) || !std::isfinite(reached.position.y()))
+        Fail("moved the agent to a non-finite position");
       ObservationFrame frame;
       frame.state = states_.back();
       frame.goal = world_.goal;
@@ -69,6 +78,12 @@ class Rollout {
   }
 
  private:
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::runtime_error("the learned policy " + what + " (layout " +
+                             std::to_string(trajectory_) + ", decision " +
+                             std::to_string(decision_) + ")");
+  }
+
   const World& world_;
   const DetectionFunction& detection_;
   const DiffusionModel& model_;

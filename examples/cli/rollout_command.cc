@@ -2,6 +2,7 @@
 // next to the reference policy on the same layouts (inference/policy_rollout.h).
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -95,7 +96,16 @@ void AddRolloutCommand(CLI::App& app) {
     const DiffusionPolicy::Consensus consensus = ConsensusFromName(args->consensus);
     const WeightPrecision precision = WeightPrecisionFromName(args->weights);
     std::vector<DiffusionModel> models;
-    for (const std::string& path : args->models) models.push_back(ReadDiffusionModel(path));
+    for (const std::string& path : args->models) {
+      models.push_back(ReadDiffusionModel(path));
+      // Each file on its own first, so that an error names the file it comes from.
+      try {
+        const DiffusionPolicy alone(models.back(), args->sampler, args->executed,
+                                    args->temperature, 1, consensus, precision);
+      } catch (const std::exception& e) {
+        throw std::runtime_error(path + ": " + e.what());
+      }
+    }
     const DiffusionPolicy policy(std::move(models), args->sampler, args->executed,
                                  args->temperature, args->samples, consensus, precision);
     RolloutOptions options;
@@ -107,7 +117,16 @@ void AddRolloutCommand(CLI::App& app) {
     options.batch = args->batch;
     options.keep_trajectories = !args->out.empty();
     options.progress = [](size_t d, size_t total) { Progress("rollout", d, total); };
-    const PolicyComparison c = CompareWithReference(scenario, policy, options);
+    const PolicyComparison c = [&] {
+      try {
+        return CompareWithReference(scenario, policy, options);
+      } catch (const std::runtime_error& e) {
+        // A policy that planned nonsense: name the file that holds it.
+        std::string files;
+        for (const std::string& path : args->models) files += (files.empty() ? "" : ", ") + path;
+        throw std::runtime_error(files + ": " + e.what());
+      }
+    }();
     ProgressDone();
     if (!args->out.empty()) {
       Dataset rollouts;

@@ -1,6 +1,9 @@
 #include "models/diffusion/diffusion_model_file.h"
 
+#include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -67,6 +70,10 @@ bool DiffusionModel::IsValid(std::string* why) const {
   if (normalizer.dim() != unet.action_dim)
     return fail("normalizer has " + std::to_string(normalizer.dim()) +
                 " dimensions; unet.action_dim is " + std::to_string(unet.action_dim));
+  // A range whose width overflows unnormalises every plan to NaN.
+  for (int k = 0; k < normalizer.dim(); ++k)
+    if (!std::isfinite(normalizer.max()[k] - normalizer.min()[k]))
+      return fail("normalizer entry " + std::to_string(k) + " has a range wider than a double");
   if (unet.action_dim != 3)
     return fail("unet.action_dim = " + std::to_string(unet.action_dim) +
                 "; displacement actions (dx, dy, dpsi) have 3");
@@ -126,32 +133,73 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
                              std::to_string(kDiffusionModelFormatVersion));
   if (header_size > bytes.size() - 20) throw fail("header length runs past the end of the file");
 
+  const std::string header = bytes.substr(20, header_size);
+  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
+  if (header.find('\0') != std::string::npos) throw fail("a NUL byte in the header");
   DiffusionModel m;
   try {
-    const nlohmann::json h = nlohmann::json::parse(bytes.substr(20, header_size));
-    const auto& u = h.at("unet");
-    m.unet.action_dim = u.at("action_dim").get<int>();
-    m.unet.horizon = u.at("horizon").get<int>();
-    m.unet.cond_dim = u.at("cond_dim").get<int>();
-    m.unet.down_dims = u.at("down_dims").get<std::vector<int>>();
-    m.unet.kernel_size = u.at("kernel_size").get<int>();
-    m.unet.groups = u.at("groups").get<int>();
-    m.unet.step_embed_dim = u.at("step_embed_dim").get<int>();
+    const nlohmann::json h = nlohmann::json::parse(header);
+    // Header fields by dotted name, so that a missing key or a wrong type names its
+    // field, and a number that is not an integer is not cut to one.
+    auto field = [&](const std::string& dotted) -> const nlohmann::json& {
+      const nlohmann::json* node = &h;
+      for (size_t start = 0;;) {
+        const size_t dot = dotted.find('.', start);
+        const std::string key = dotted.substr(start, dot == std::string::npos ? dot : dot - start);
+        if (!node->is_object() || !node->contains(key))
+          throw fail("header field '" + dotted + "' is missing");
+        node = &(*node)[key];
+        if (dot == std::string::npos) return *node;
+        start = dot + 1;
+      }
+    };
+    auto integer_of = [&](const nlohmann::json& v, const std::string& name) {
+      if (!v.is_number_integer() || v.get<int64_t>() < std::numeric_limits<int>::min() ||
+          v.get<int64_t>() > std::numeric_limits<int>::max())
+        throw fail("header field '" + name + "' is not an integer");
+      return static_cast<int>(v.get<int64_t>());
+    };
+    auto integer = [&](const std::string& name) { return integer_of(field(name), name); };
+    auto integers = [&](const std::string& name) {
+      const nlohmann::json& v = field(name);
+      if (!v.is_array()) throw fail("header field '" + name + "' is not an array");
+      std::vector<int> out;
+      for (const nlohmann::json& e : v) out.push_back(integer_of(e, name));
+      return out;
+    };
+    auto number = [&](const std::string& name) {
+      const nlohmann::json& v = field(name);
+      if (!v.is_number()) throw fail("header field '" + name + "' is not a number");
+      return v.get<double>();
+    };
+    auto text = [&](const std::string& name) {
+      const nlohmann::json& v = field(name);
+      if (!v.is_string()) throw fail("header field '" + name + "' is not a string");
+      return v.get<std::string>();
+    };
+    m.unet.action_dim = integer("unet.action_dim");
+    m.unet.horizon = integer("unet.horizon");
+    m.unet.cond_dim = integer("unet.cond_dim");
+    m.unet.down_dims = integers("unet.down_dims");
+    m.unet.kernel_size = integer("unet.kernel_size");
+    m.unet.groups = integer("unet.groups");
+    m.unet.step_embed_dim = integer("unet.step_embed_dim");
+    const auto& u = field("unet");
     // Absent in files written before cross-attention existed: those are FiLM.
     const std::string conditioning = u.value("conditioning", std::string("film"));
     if (!ParseUnetConditioning(conditioning, &m.unet.conditioning))
       throw fail("unet.conditioning = '" + conditioning +
                  "'; this build knows 'film' and 'cross_attention'");
     if (m.unet.conditioning == UnetConditioning::kCrossAttention) {
-      m.unet.attention_heads = u.at("attention_heads").get<int>();
-      m.unet.cond_tokens = u.at("cond_tokens").get<int>();
-      m.unet.token_dim = u.at("token_dim").get<int>();
+      m.unet.attention_heads = integer("unet.attention_heads");
+      m.unet.cond_tokens = integer("unet.cond_tokens");
+      m.unet.token_dim = integer("unet.token_dim");
     }
-    const auto& o = h.at("observation");
-    m.observation.observation_steps = o.at("observation_steps").get<int>();
-    m.observation.max_obstacles = o.at("max_obstacles").get<int>();
-    m.observation.position_scale = o.at("position_scale").get<double>();
-    m.observation.obstacle_scale = o.at("obstacle_scale").get<double>();
+    const auto& o = field("observation");
+    m.observation.observation_steps = integer("observation.observation_steps");
+    m.observation.max_obstacles = integer("observation.max_obstacles");
+    m.observation.position_scale = number("observation.position_scale");
+    m.observation.obstacle_scale = number("observation.obstacle_scale");
     // Absent in files written before the agent frame existed: those are world.
     const std::string frame = o.value("frame", std::string("world"));
     if (!ParsePolicyFrame(frame, &m.observation.frame))
@@ -159,14 +207,15 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
     const auto& n = h.at("normalizer");
     m.normalizer = ActionNormalizer(n.at("min").get<std::vector<double>>(),
                                     n.at("max").get<std::vector<double>>());
-    const auto& p = h.at("policy");
-    if (p.at("action_space").get<std::string>() != "displacement")
+    if (text("policy.action_space") != "displacement")
       throw fail("policy.action_space is not 'displacement'");
-    m.policy.action_stride = p.at("action_stride").get<int>();
-    m.policy.body_fixed_sensor = p.at("body_fixed_sensor").get<bool>();
-    m.policy.executed_actions = p.at("executed_actions").get<int>();
-    m.policy.diffusion_steps = p.at("diffusion_steps").get<int>();
-    m.policy.sampler = p.at("sampler").get<std::string>();
+    m.policy.action_stride = integer("policy.action_stride");
+    if (!field("policy.body_fixed_sensor").is_boolean())
+      throw fail("header field 'policy.body_fixed_sensor' is not true or false");
+    m.policy.body_fixed_sensor = field("policy.body_fixed_sensor").get<bool>();
+    m.policy.executed_actions = integer("policy.executed_actions");
+    m.policy.diffusion_steps = integer("policy.diffusion_steps");
+    m.policy.sampler = text("policy.sampler");
     m.training_json = h.at("training").dump();
     const size_t data_begin = 20 + header_size;
     const size_t available = (bytes.size() - data_begin) / sizeof(float);

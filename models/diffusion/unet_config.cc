@@ -44,6 +44,11 @@ bool UnetConfig::IsValid(std::string* why) const {
     return fail("kernel_size = " + std::to_string(kernel_size) + "; must be odd and positive");
   if (step_embed_dim < 4 || step_embed_dim % 2 != 0)
     return fail("step_embed_dim = " + std::to_string(step_embed_dim) + "; must be even and >= 4");
+  // Plans are a few dozen actions (Chi et al.: 16); a horizon of a million asked for
+  // gigabytes of buffers and minutes a decision before anything said why.
+  if (horizon > kMaxHorizon)
+    return fail("horizon = " + std::to_string(horizon) + "; at most " +
+                std::to_string(kMaxHorizon));
   const int factor = 1 << (down_dims.size() - 1);
   if (horizon < factor || horizon % factor != 0)
     return fail("horizon = " + std::to_string(horizon) + "; must be a multiple of " +

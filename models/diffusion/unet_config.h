@@ -67,8 +67,9 @@ const char* UnetConditioningName(UnetConditioning conditioning);
 bool ParseUnetConditioning(const std::string& name, UnetConditioning* conditioning);
 
 struct UnetConfig {
+  static constexpr int kMaxHorizon = 1024;
   int action_dim = 3;           // channels of x
-  int horizon = 16;             // length of x; must be divisible by 2^(levels-1)
+  int horizon = 16;             // length of x; divisible by 2^(levels-1), <= kMaxHorizon
   int cond_dim = 0;             // length of the observation conditioning vector
   std::vector<int> down_dims = {64, 128, 256};
   int kernel_size = 5;          // odd

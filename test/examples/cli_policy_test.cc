@@ -336,6 +336,17 @@ TEST_F(CliTest, RolloutRefusesMissingCorruptAndMisshapenModels) {
   const fs::path other = dir_ / "other.gdp";
   std::ofstream(other, std::ios::binary) << bytes;
   ExpectOneLineError(Glimpse("rollout --model " + other.string()), "cond_dim");
+  // A tensor under another name (the same length, so the header still parses): the
+  // network misses a parameter, and the error names the file it is missing from.
+  std::string renamed = Slurp(model);
+  const size_t name = renamed.find("\"tensors\":[{\"name\":\"");
+  ASSERT_NE(name, std::string::npos);
+  renamed[name + 21] = 'Z';
+  const fs::path misnamed = dir_ / "misnamed.gdp";
+  std::ofstream(misnamed, std::ios::binary) << renamed;
+  const CommandResult missing = Glimpse("rollout --model " + misnamed.string());
+  ExpectOneLineError(missing, "is missing");
+  ExpectOneLineError(missing, misnamed.string() + ": ");
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --sampler fast"),
                      "sampler 'fast'");
   ExpectOneLineError(Glimpse("rollout --model " + model.string() + " --r-obs -3"), "r_obs");

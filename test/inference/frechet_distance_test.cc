@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -59,6 +60,16 @@ TEST(DiscreteFrechetTest, MatchesMemoisedRecursionOnRandomCurves) {
     // Symmetric.
     EXPECT_NEAR(DiscreteFrechet(b, a), reference, kDistanceTolerance);
   }
+}
+
+TEST(DiscreteFrechetTest, ACurveWithANonFinitePointIsRefused) {
+  // The max and min of the recursion drop NaN: a NaN curve would be at distance 0.
+  const std::vector<Vec2> good = {Vec2(0, 0), Vec2(1, 0)};
+  const std::vector<Vec2> bad = {Vec2(0, 0), Vec2(std::nan(""), 0)};
+  const std::vector<Vec2> far = {Vec2(0, 0), Vec2(INFINITY, 0)};
+  EXPECT_THROW(DiscreteFrechet(good, bad), std::invalid_argument);
+  EXPECT_THROW(DiscreteFrechet(bad, good), std::invalid_argument);
+  EXPECT_THROW(DiscreteFrechet(far, good), std::invalid_argument);
 }
 
 TEST(DiscreteFrechetTest, IdenticalCurvesAreAtDistanceZero) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 #include <vector>
 
 #include "inference/simulator.h"
@@ -152,6 +153,28 @@ TEST(MeasureTrajectoryTest, AnEmptyPathHasNothingToMeasure) {
   EXPECT_FALSE(m.reached_goal);
   EXPECT_FALSE(m.left_world);
   EXPECT_EQ(m.proximity_rate, 0.0);
+}
+
+TEST(CompareWithReferenceTest, APolicyThatPlansNonFiniteMovesIsAnError) {
+  // A NaN weight (a damaged file, a diverged training) makes every plan NaN. The
+  // Fréchet distance's max and min drop NaN, so such roll-outs scored 0, a perfect
+  // imitation.
+  Scenario scenario = MakeScenario("paper-policy");
+  scenario.max_steps = 40;
+  DiffusionModel model = SmallDiffusionModel();
+  for (auto& [name, tensor] : model.weights)
+    std::fill(tensor.values.begin(), tensor.values.end(), NAN);
+  const DiffusionPolicy policy(model, "ddim-4", 0, 1.0, 1, DiffusionPolicy::Consensus::kMean);
+  RolloutOptions options;
+  options.trajectories = 2;
+  options.threads = 1;
+  try {
+    CompareWithReference(scenario, policy, options);
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(),
+                 "the learned policy planned a non-finite action (layout 0, decision 1)");
+  }
 }
 
 TEST(CompareWithReferenceTest, BatchAndThreadsChangeNoBit) {

@@ -9,7 +9,9 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "test/models/diffusion/small_diffusion_model.h"
 #include "test/scratch_directory.h"
@@ -206,6 +208,49 @@ TEST_F(DiffusionModelFileTest, RefusesTensorsThatOverlapRepeatOrHaveNegativeDime
         h["tensors"][0]["shape"] = nlohmann::json::array({int64_t{1} << 40, int64_t{1} << 40});
       }));
   EXPECT_THAT(ReadError(Path("huge.gdp")), HasSubstr("runs past the end of the file"));
+}
+
+// Header fields: a missing key or a wrong type names its field, a number that is not
+// an integer is not cut to one, bytes after a NUL are not ignored, and sizes that would
+// take gigabytes or overflow a plan are refused.
+TEST_F(DiffusionModelFileTest, HeaderFieldErrorsNameTheField) {
+  WriteDiffusionModel(Path("m.gdp"), SmallDiffusionModel(), false);
+  const std::string good = Bytes(Path("m.gdp"));
+  const std::vector<std::pair<std::function<void(nlohmann::json&)>, std::string>> cases = {
+      {[](nlohmann::json& h) { h["policy"]["executed_actions"] = 3.9; },
+       "header field 'policy.executed_actions' is not an integer"},
+      {[](nlohmann::json& h) { h["observation"]["observation_steps"] = 1e308; },
+       "header field 'observation.observation_steps' is not an integer"},
+      {[](nlohmann::json& h) { h["unet"]["down_dims"][0] = "wide"; },
+       "header field 'unet.down_dims' is not an integer"},
+      {[](nlohmann::json& h) { h["policy"].erase("sampler"); },
+       "header field 'policy.sampler' is missing"},
+      {[](nlohmann::json& h) { h["observation"]["position_scale"] = "one"; },
+       "header field 'observation.position_scale' is not a number"},
+      {[](nlohmann::json& h) { h["policy"]["body_fixed_sensor"] = 1; },
+       "header field 'policy.body_fixed_sensor' is not true or false"},
+      {[](nlohmann::json& h) { h["unet"]["horizon"] = 1 << 20; },
+       "horizon = 1048576; at most 1024"},
+      {[](nlohmann::json& h) { h["normalizer"]["max"] = {1e308, 1e308, 1e308};
+                               h["normalizer"]["min"] = {-1e308, -1e308, -1e308}; },
+       "normalizer entry 0 has a range wider than a double"},
+  };
+  for (size_t k = 0; k < cases.size(); ++k) {
+    const std::string path = Path("case" + std::to_string(k) + ".gdp");
+    Put(path, WithHeader(good, cases[k].first));
+    const std::string error = ReadError(path);
+    EXPECT_THAT(error, HasSubstr(cases[k].second)) << k;
+    EXPECT_THAT(error, HasSubstr(path)) << k;
+  }
+  // A NUL inside the header's length, after valid JSON: the parser would stop there.
+  uint64_t size = 0;
+  std::memcpy(&size, good.data() + 12, sizeof(size));
+  const std::string text = good.substr(20, size) + std::string(1, '\0') + "garbage{{";
+  std::string nul = good.substr(0, 20) + text + good.substr(20 + size);
+  const uint64_t new_size = text.size();
+  std::memcpy(nul.data() + 12, &new_size, sizeof(new_size));
+  Put(Path("nul.gdp"), nul);
+  EXPECT_THAT(ReadError(Path("nul.gdp")), HasSubstr("a NUL byte in the header"));
 }
 
 TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
