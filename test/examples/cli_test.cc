@@ -186,6 +186,9 @@ TEST_F(CliTest, EstimateAndEvaluateRefuseDataOfAnotherModelNamingTheField) {
       {"learned", "policy", "diffusion", "field 'policy' is 'diffusion'"},
       {"p_over_1", "truth", {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_obs", 1.7}},
        "field 'truth': p_obs = 1.7"},
+      // A misspelt name was ignored, and its parameter taken as unknown.
+      {"misspelt", "truth", {{"r_obs", 50.0}, {"theta_obs", 0.5}, {"p_ob", 0.7}},
+       "field 'truth.p_ob' is not a parameter of this command's model"},
   };
   for (const auto& c : cases) {
     auto edited = meta;
