@@ -7,6 +7,7 @@ add_library(glimpse_models
   observation_space_check.cc
   csv_reader.cc
   error_text.cc
+  strict_json.cc
   dataset_io.cc
   obstacle.cc
   observation_model.cc

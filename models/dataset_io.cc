@@ -15,6 +15,7 @@
 #include "models/atomic_output.h"
 #include "models/csv_reader.h"
 #include "models/error_text.h"
+#include "models/strict_json.h"
 
 namespace glimpse {
 namespace fs = std::filesystem;
@@ -91,13 +92,10 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   if (!in) throw DatasetError(path + ": cannot open file (is this a glimpse dataset folder?)");
   std::ostringstream text;
   text << in.rdbuf();
-  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
-  if (text.str().find('\0') != std::string::npos)
-    throw DatasetError(path + ": malformed JSON: a NUL byte in the text");
   json j;
   try {
-    j = json::parse(text.str());
-  } catch (const json::exception& e) {
+    j = ParseStrictJson(text.str());
+  } catch (const std::invalid_argument& e) {
     throw DatasetError(path + ": malformed JSON: " + std::string(e.what()));
   }
   const Meta meta(path, j);

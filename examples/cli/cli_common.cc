@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "models/error_text.h"
+#include "models/strict_json.h"
 
 namespace glimpse::cli {
 
@@ -178,13 +179,10 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
   if (!in) throw std::runtime_error(path + ": cannot open estimate file");
   std::ostringstream text;
   text << in.rdbuf();
-  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
-  if (text.str().find('\0') != std::string::npos)
-    throw std::runtime_error(path + ": malformed JSON: a NUL byte in the text");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(text.str());
-  } catch (const nlohmann::json::exception& e) {
+    j = ParseStrictJson(text.str());
+  } catch (const std::invalid_argument& e) {
     throw std::runtime_error(path + ": malformed JSON: " + e.what());
   }
   if (!j.is_object() || !j.contains("estimate") || !j["estimate"].is_object())

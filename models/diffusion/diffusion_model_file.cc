@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "models/atomic_output.h"
+#include "models/strict_json.h"
 
 namespace glimpse {
 namespace {
@@ -133,12 +134,14 @@ DiffusionModel ReadDiffusionModel(const std::string& path) {
                              std::to_string(kDiffusionModelFormatVersion));
   if (header_size > bytes.size() - 20) throw fail("header length runs past the end of the file");
 
-  const std::string header = bytes.substr(20, header_size);
-  // The JSON parser reads a NUL as the end of its input: what follows would be ignored.
-  if (header.find('\0') != std::string::npos) throw fail("a NUL byte in the header");
+  nlohmann::json h;
+  try {
+    h = ParseStrictJson(bytes.substr(20, header_size));
+  } catch (const std::invalid_argument& e) {
+    throw fail(std::string("header: ") + e.what());
+  }
   DiffusionModel m;
   try {
-    const nlohmann::json h = nlohmann::json::parse(header);
     // Header fields by dotted name, so that a missing key or a wrong type names its
     // field, and a number that is not an integer is not cut to one.
     auto field = [&](const std::string& dotted) -> const nlohmann::json& {

@@ -631,6 +631,9 @@ TEST_F(DatasetIoTest, ANulByteInMetaJsonIsRejected) {
   // The parser would stop at the NUL and accept the valid JSON before it.
   WriteFile(dir_ + "/meta.json", meta + std::string(1, '\0') + "garbage {{");
   EXPECT_THAT(ReadError(dir_), HasSubstr("meta.json: malformed JSON: a NUL byte"));
+  // A key given twice: the parser alone keeps the last.
+  WriteFile(dir_ + "/meta.json", "{\"seed\": 7, " + meta.substr(meta.find('{') + 1));
+  EXPECT_THAT(ReadError(dir_), HasSubstr("meta.json: malformed JSON: key 'seed' appears twice"));
 }
 
 TEST_F(DatasetIoTest, QuotedCellsAreEscapedAndShortened) {

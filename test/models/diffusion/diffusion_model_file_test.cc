@@ -250,7 +250,7 @@ TEST_F(DiffusionModelFileTest, HeaderFieldErrorsNameTheField) {
   const uint64_t new_size = text.size();
   std::memcpy(nul.data() + 12, &new_size, sizeof(new_size));
   Put(Path("nul.gdp"), nul);
-  EXPECT_THAT(ReadError(Path("nul.gdp")), HasSubstr("a NUL byte in the header"));
+  EXPECT_THAT(ReadError(Path("nul.gdp")), HasSubstr("header: a NUL byte in the text"));
 }
 
 TEST_F(DiffusionModelFileTest, RefusesInconsistentModels) {
