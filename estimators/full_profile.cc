@@ -139,7 +139,17 @@ double FullProfile::operator()(double v) {
 
 ProfileCurve FullProfile::ConditionalThrough(double v) {
   ++evaluations_;  // an exact sweep costs about one evaluation
-  return ExactProfile(engine_, NearestMaximiser(v), index_, lower_[index_], upper_[index_]);
+  std::vector<double> through = NearestMaximiser(v);
+  ProfileCurve c = ExactProfile(engine_, through, index_, lower_[index_], upper_[index_]);
+  // The curve covers the whole bounds: a piece above every point seen so far is a more
+  // likely point, which the fit must hear of (with one parameter, nothing else looks
+  // there, and an estimator stopped short was reported as it stood).
+  if (c.values[c.ArgMax()] > best_value_) {
+    through[index_] = c.Best();
+    best_value_ = c.values[c.ArgMax()];
+    best_point_ = std::move(through);
+  }
+  return c;
 }
 
 std::pair<double, double> FullProfileInterval(FullProfile& profile,

@@ -148,6 +148,32 @@ TEST(UncertaintyTest, AThresholdIntervalEndsWhereTheLikelihoodFallsByTheChangePo
 // sqrt(B) / -f'', with f'' and the per-trajectory scores of B by brute force (central
 // differences at a step a hundredth of the interval's); neither depends on the box of
 // the engine (the uncertainty windows of observation_fit.cc are such boxes).
+// One threshold parameter, given a point on a lower piece than the maximum (an
+// estimator stopped short): the intervals' exact curve covers the whole bounds, so the
+// maximum's piece is seen, and it is reported as the better estimate. Only the
+// multi-parameter profiles used to report one: this estimate was left as it stood.
+TEST(UncertaintyTest, OneThresholdParameterStoppedShortIsMovedToTheMaximum) {
+  const std::vector<double> lower = {40.0, 0.5, 0.6}, upper = {50.0, 0.5, 0.6};
+  const TrajectoryLikelihood engine(SmallData(0.6, 3), PaperAgentModel(), lower, upper,
+                                    OneThread());
+  const std::vector<double> middle = {45.0, 0.5, 0.6};
+  const ProfileCurve curve = ExactProfile(engine, middle, 0, lower[0], upper[0]);
+  const size_t top = curve.ArgMax();
+  // The lowest piece whose value is finite, far below the maximum.
+  size_t low = top;
+  for (size_t k = 0; k < curve.values.size(); ++k)
+    if (std::isfinite(curve.values[k]) && curve.values[k] < curve.values[low]) low = k;
+  ASSERT_LT(curve.values[low], curve.values[top] - 10.0);
+  const auto [a, b] = curve.Piece(low);
+  const Uncertainty u = EstimateUncertainty(engine, {0.5 * (a + b), 0.5, 0.6}, {0}, lower,
+                                            upper, {});
+  ASSERT_FALSE(u.improved_estimate.empty());
+  const auto [top_lo, top_hi] = curve.Piece(top);
+  EXPECT_GE(u.improved_estimate[0], top_lo);
+  EXPECT_LE(u.improved_estimate[0], top_hi);
+  EXPECT_NEAR(u.improvement, curve.values[top] - curve.values[low], 1e-6);
+}
+
 TEST(UncertaintyTest, TheStandardErrorOfASmoothParameterIsItsCurvaturesAndNotTheBoxs) {
   const auto data = SmallData(0.6, 4);
   const std::vector<double> lower = {45.0, 0.5, 0.05}, upper = {45.0, 0.5, 1.0};
