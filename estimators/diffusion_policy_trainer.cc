@@ -14,6 +14,7 @@
 
 #include "inference/random_stream.h"
 #include "models/atomic_output.h"
+#include "models/error_text.h"
 #include "models/diffusion/noise_schedule.h"
 #include "models/diffusion/torch/blas_threads.h"
 #include "models/diffusion/torch/heap_reuse.h"
@@ -165,9 +166,12 @@ bool DiffusionPolicyTrainer::Options::IsValid(std::string* why) const {
     return false;
   };
   if (steps < 1) return fail("steps = " + std::to_string(steps) + "; must be >= 1");
-  if (batch_size < 1) return fail("batch_size = " + std::to_string(batch_size) + "; must be >= 1");
-  if (!(learning_rate > 0.0) || !std::isfinite(learning_rate))
-    return fail("learning_rate = " + std::to_string(learning_rate) + "; must be positive");
+  // Above 2^16 samples a batch the step's buffers alone take gigabytes.
+  if (batch_size < 1 || batch_size > 65536)
+    return fail("batch_size = " + std::to_string(batch_size) + "; must be in [1, 65536]");
+  // AdamW's steps are about the learning rate in size: above 1 the weights diverge.
+  if (!(learning_rate > 0.0 && learning_rate <= 1.0))
+    return fail("learning_rate = " + ShownNumber(learning_rate) + "; must be in (0, 1]");
   if (warmup_steps < 1) return fail("warmup_steps = " + std::to_string(warmup_steps) + "; must be >= 1");
   if (!(weight_decay >= 0.0)) return fail("weight_decay must be >= 0");
   if (!(ema_max_decay >= 0.0 && ema_max_decay < 1.0)) return fail("ema_max_decay must be in [0, 1)");
@@ -360,6 +364,11 @@ DiffusionModel DiffusionPolicyTrainer::Train(const Demonstrations& training,
       auto dst = ema->parameters();
       for (size_t i = 0; i < src.size(); ++i) dst[i].mul_(decay).add_(src[i], 1.0 - decay);
     }
+    // A diverged run is an error, before its weights reach a checkpoint or a model.
+    if (!std::isfinite(loss.item<double>()))
+      throw std::runtime_error("training diverged at step " + std::to_string(step + 1) +
+                               ": the loss is not finite; the last checkpoint is kept "
+                               "(lower the learning rate)");
     window_loss += loss.item<double>();
     ++window_count;
     const bool boundary = (step + 1) % o.validation_every == 0 || step + 1 == o.steps;

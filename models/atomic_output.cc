@@ -33,6 +33,11 @@ void RequireParentFolder(const std::string& path) {
 
 void RefuseExisting(const std::string& path, bool overwrite, const MayReplace& may_replace) {
   if (!fs::exists(path)) return;
+  // Recognising an output reads it: a FIFO or a terminal would block that read forever.
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::is_regular_file(status) && !fs::is_directory(status))
+    throw std::runtime_error(path + ": exists and is not a regular file; refusing to replace it");
   if (!overwrite) throw std::runtime_error(path + ": already exists; pass --force to replace it");
   if (!may_replace(path))
     throw std::runtime_error(path + ": exists and is not a glimpse output of this kind; "
@@ -42,6 +47,9 @@ void RefuseExisting(const std::string& path, bool overwrite, const MayReplace& m
 }  // namespace
 
 void CheckFileOutput(const std::string& given, bool overwrite, const MayReplace& may_replace) {
+  // "out/" names a folder: writing a file called "out" is not what was asked.
+  if (given.empty() || given.back() == '/')
+    throw std::runtime_error("'" + given + "': names a folder, not a file");
   const std::string path = Normalised(given);
   RequireParentFolder(path);
   if (fs::is_directory(path))

@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -59,6 +61,7 @@ std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& 
   if (list.empty()) return out;
   for (const std::string& item : SplitList(list)) {
     const auto [name, range] = SplitAssignment(item, "--bounds");
+    if (out.count(name)) throw std::invalid_argument("--bounds gives " + name + " twice");
     const size_t colon = range.find(':');
     if (colon == std::string::npos)
       throw std::invalid_argument("--bounds: '" + item + "' is not NAME=LOW:HIGH");
@@ -73,6 +76,7 @@ std::map<std::string, double> ParseValues(const std::string& list) {
   if (list.empty()) return out;
   for (const std::string& item : SplitList(list)) {
     const auto [name, value] = SplitAssignment(item, "--start");
+    if (out.count(name)) throw std::invalid_argument("--start gives " + name + " twice");
     out[name] = ParseNumber(value, "--start", item);
   }
   return out;
@@ -209,18 +213,31 @@ std::vector<double> ParametersFromEstimateFile(const std::string& path,
 }
 
 const CLI::Validator& Unsigned() {
+  // Decimal digits that fit 64 bits: the conversion saturates (99999999999999999999
+  // became 2^64 - 1, so two seeds gave one dataset) and reads hex.
   static const CLI::Validator check(
       [](const std::string& text) {
-        return text.find('-') != std::string::npos ? "'" + text + "' must be >= 0" : std::string();
+        if (text.find('-') != std::string::npos) return "'" + text + "' must be >= 0";
+        uint64_t value = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+          return "'" + text + "' is not a decimal integer below 2^64";
+        return std::string();
       },
       "");
   return check;
 }
 
+void RequireTrajectories(int trajectories) {
+  if (trajectories < 1 || trajectories > kMaxTrajectories)
+    throw std::invalid_argument("--trajectories = " + std::to_string(trajectories) +
+                                "; must be in [1, " + std::to_string(kMaxTrajectories) + "]");
+}
+
 void RequireThreads(int threads) {
-  if (threads < 0)
-    throw std::invalid_argument("--threads = " + std::to_string(threads) +
-                                "; must be >= 0 (0: every core)");
+  if (threads < 0 || threads > kMaxThreads)
+    throw std::invalid_argument("--threads = " + std::to_string(threads) + "; must be in [0, " +
+                                std::to_string(kMaxThreads) + "] (0: every core)");
 }
 
 void RequireModelParameters(const AgentModel& model, const std::vector<double>& params,

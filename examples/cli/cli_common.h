@@ -32,7 +32,14 @@ std::map<std::string, double> ParseValues(const std::string& list);
 const CLI::Validator& Unsigned();
 
 // Refuses a negative --threads (0 means every core), naming the flag.
+// Far above any core count here; a million threads crashed OpenMP's pool.
+inline constexpr int kMaxThreads = 1024;
 void RequireThreads(int threads);
+
+// --trajectories in [1, kMaxTrajectories]: 2^31 - 1 ended in std::bad_alloc, naming
+// nothing. 10^5 paper trajectories hold about 3 x 10^8 states, some 10 GB.
+inline constexpr int kMaxTrajectories = 100000;
+void RequireTrajectories(int trajectories);
 
 // Progress on stderr, overwritten in place when stderr is a terminal.
 void Progress(const std::string& what, size_t done, size_t total);

@@ -34,7 +34,7 @@ void AddDemoCommand(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "threads (default: all)");
   cmd->callback([args]() {
     Scenario scenario = MakeScenario(args->scenario);
-    if (args->trajectories < 1) throw std::invalid_argument("--trajectories must be >= 1");
+    RequireTrajectories(args->trajectories);
     RequireThreads(args->threads);
     scenario.trajectories = args->trajectories;
     const AgentModel model = PaperAgentModel();

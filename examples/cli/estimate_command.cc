@@ -62,6 +62,11 @@ void AddEstimateCommand(CLI::App& app) {
   cmd->callback([args]() {
     if (!args->out.empty()) CheckFileOutput(args->out, args->force, IsEstimateFile);
     RequireThreads(args->threads);
+    // Each replicate is a whole fit: 10^4 is hours already; 2^31 - 1 took memory
+    // without bound before any replicate ran.
+    if (args->bootstrap < 0 || args->bootstrap > 10000)
+      throw std::invalid_argument("--bootstrap = " + std::to_string(args->bootstrap) +
+                                  "; must be in [0, 10000]");
     auto data = std::make_shared<const Dataset>(ReadDataset(args->data));
     const AgentModel model = PaperAgentModel();
     RequireDataOfModel(*data, model, args->data);

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#include <string>
 
 #include "examples/cli/cli_common.h"
 #include "models/error_text.h"
@@ -22,6 +23,18 @@ int main(int argc, char** argv) {
   glimpse::cli::AddEvaluateCommand(app);
   glimpse::cli::AddTrainPolicyCommand(app);
   glimpse::cli::AddRolloutCommand(app);
+  // An empty value ("--seed ''", "--out=") would be read as 0 or as no output at all.
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const bool empty_assignment = arg.starts_with("--") && arg.ends_with("=");
+    if (arg.empty() || empty_assignment) {
+      std::fprintf(stderr, "glimpse: error: %s is given an empty value (see --help)\n",
+                   empty_assignment ? arg.substr(0, arg.size() - 1).c_str()
+                   : i > 1          ? argv[i - 1]
+                                    : "the command");
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -12,6 +12,7 @@
 #include "inference/simulator.h"
 #include "models/atomic_output.h"
 #include "models/dataset_io.h"
+#include "models/error_text.h"
 
 namespace glimpse::cli {
 
@@ -72,10 +73,12 @@ void AddRolloutCommand(CLI::App& app) {
     if (!r->empty()) scenario.truth["r_obs"] = args->r_obs;
     if (!t->empty()) scenario.truth["theta_obs"] = args->theta_obs;
     if (!p->empty()) scenario.truth["p_obs"] = args->p_obs;
-    if (args->trajectories < 1)
-      throw std::invalid_argument("--trajectories = " + std::to_string(args->trajectories) +
-                                  "; must be >= 1");
-    if (!(args->agent_radius >= 0)) throw std::invalid_argument("--agent-radius must be >= 0");
+    RequireTrajectories(args->trajectories);
+    const double diagonal = (scenario.world.bounds.max - scenario.world.bounds.min).norm();
+    if (!(args->agent_radius >= 0 && args->agent_radius <= diagonal))
+      throw std::invalid_argument("--agent-radius = " + ShownNumber(args->agent_radius) +
+                                  "; must be in [0, the world's diagonal " +
+                                  ShownNumber(diagonal) + "]");
     PaperAgentModel().observation->Bind(ParametersFromMap(PaperAgentModel(), scenario.truth));
     if (args->executed < 0)
       throw std::invalid_argument("--executed-actions = " + std::to_string(args->executed) +
@@ -90,18 +93,18 @@ void AddRolloutCommand(CLI::App& app) {
                                   std::to_string(args->first_layout) + " or --out");
     // Fail before the work, not after it.
     if (!args->out.empty()) CheckDatasetOutput(args->out, args->force);
-    if (args->samples < 1)
+    if (args->samples < 1 || args->samples > 256)
       throw std::invalid_argument("--samples = " + std::to_string(args->samples) +
-                                  "; must be >= 1");
+                                  "; must be in [1, 256]");
     const DiffusionPolicy::Consensus consensus = ConsensusFromName(args->consensus);
     const WeightPrecision precision = WeightPrecisionFromName(args->weights);
     std::vector<DiffusionModel> models;
     for (const std::string& path : args->models) {
       models.push_back(ReadDiffusionModel(path));
-      // Each file on its own first, so that an error names the file it comes from.
+      // Each file on its own first, with its own sampler and settings, so that an
+      // error in the file names it; the flags' errors come from the policy below.
       try {
-        const DiffusionPolicy alone(models.back(), args->sampler, args->executed,
-                                    args->temperature, 1, consensus, precision);
+        const DiffusionPolicy alone(models.back(), "", 0, 1.0, 1, consensus, precision);
       } catch (const std::exception& e) {
         throw std::runtime_error(path + ": " + e.what());
       }

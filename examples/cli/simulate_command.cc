@@ -48,9 +48,7 @@ void AddSimulateCommand(CLI::App& app) {
       s = PaperScenario(args->r_obs, args->theta_obs, args->p_obs);
     }
     if (!n->empty() || scenario->empty()) s.trajectories = args->trajectories;
-    if (args->trajectories < 1)
-      throw std::invalid_argument("--trajectories = " + std::to_string(args->trajectories) +
-                                  "; must be >= 1");
+    RequireTrajectories(args->trajectories);
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
     const auto max_sigma =

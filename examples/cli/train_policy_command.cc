@@ -11,6 +11,8 @@
 #include "estimators/diffusion_policy_trainer.h"
 #include "examples/cli/cli_common.h"
 #include "models/atomic_output.h"
+#include "models/diffusion/diffusion_model_file.h"
+#include "models/error_text.h"
 #include "models/dataset_io.h"
 #include "models/diffusion/torch/training_kernels.h"
 
@@ -85,6 +87,11 @@ void AddTrainPolicyCommand(CLI::App& app) {
     const TrainingKernels cap = TrainingKernelsFromName(args->kernels, "train-policy: --kernels");
     UseTrainingKernels(cap);
     // Refuse before the work, not after it.
+    RequireThreads(args->threads);
+    if (std::filesystem::path(checkpoint).lexically_normal() ==
+        std::filesystem::path(args->out).lexically_normal())
+      throw std::invalid_argument("--checkpoint is --out (" + args->out +
+                                  "): the checkpoint would take the model's place");
     CheckFileOutput(args->out, args->force, IsDiffusionModelFile);
     if (std::filesystem::exists(checkpoint) && !args->resume && !args->force)
       throw std::runtime_error(checkpoint +
@@ -138,15 +145,16 @@ void AddTrainPolicyCommand(CLI::App& app) {
     if (args->executed < 1 || args->executed > args->horizon)
       throw std::invalid_argument("--executed-actions must be in [1, --horizon]");
     // The demonstrations' own options too, which would otherwise fail after the load.
-    if (args->stride < 1)
+    // A plan spans stride x horizon steps, counted in int: 2^29 overflowed and crashed.
+    if (args->stride < 1 || args->stride > kMaxActionStride)
       throw std::invalid_argument("--action-stride = " + std::to_string(args->stride) +
-                                  "; must be >= 1");
+                                  "; must be in [1, " + std::to_string(kMaxActionStride) + "]");
     if (args->frame_step < 1)
       throw std::invalid_argument("--frame-step = " + std::to_string(args->frame_step) +
                                   "; must be >= 1");
     if (!(args->validation_fraction >= 0.0 && args->validation_fraction < 1.0))
       throw std::invalid_argument("--validation-fraction = " +
-                                  std::to_string(args->validation_fraction) +
+                                  ShownNumber(args->validation_fraction) +
                                   "; must be in [0, 1)");
     const nlohmann::json kernels = nlohmann::json::parse(DescribeTrainingKernels());
     o.kernels = kernels.dump();

@@ -78,8 +78,9 @@ bool DiffusionModel::IsValid(std::string* why) const {
   if (unet.action_dim != 3)
     return fail("unet.action_dim = " + std::to_string(unet.action_dim) +
                 "; displacement actions (dx, dy, dpsi) have 3");
-  if (policy.action_stride < 1)
-    return fail("policy.action_stride = " + std::to_string(policy.action_stride) + "; must be >= 1");
+  if (policy.action_stride < 1 || policy.action_stride > kMaxActionStride)
+    return fail("policy.action_stride = " + std::to_string(policy.action_stride) +
+                "; must be in [1, " + std::to_string(kMaxActionStride) + "]");
   if (policy.executed_actions < 1 || policy.executed_actions > unet.horizon)
     return fail("policy.executed_actions = " + std::to_string(policy.executed_actions) +
                 "; must be in [1, horizon = " + std::to_string(unet.horizon) + "]");

@@ -29,6 +29,10 @@ namespace glimpse {
 
 inline constexpr uint32_t kDiffusionModelFormatVersion = 1;
 
+// The most simulation steps one action may span: a plan covers stride x horizon steps,
+// counted in int.
+inline constexpr int kMaxActionStride = 1 << 16;
+
 // How the policy turns its network into actions.
 struct DiffusionPolicyConfig {
   // Actions are displacements (dx, dy, dpsi) over action_stride simulation steps: the

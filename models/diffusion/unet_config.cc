@@ -35,6 +35,15 @@ bool UnetConfig::IsValid(std::string* why) const {
   if (down_dims.size() > 20)
     return fail("down_dims has " + std::to_string(down_dims.size()) + " levels; at most 20");
   if (groups < 1) return fail("groups = " + std::to_string(groups) + "; must be >= 1");
+  // Sizes a network on this machine can hold: a 10^5-channel level asked LibTorch for
+  // half a terabyte, and its error was a 4 KB stack trace naming no option.
+  for (int d : down_dims)
+    if (d > kMaxChannels)
+      return fail("down_dims entry " + std::to_string(d) + "; at most " +
+                  std::to_string(kMaxChannels));
+  if (kernel_size > kMaxKernelSize)
+    return fail("kernel_size = " + std::to_string(kernel_size) + "; at most " +
+                std::to_string(kMaxKernelSize));
   for (int d : down_dims) {
     if (d < 1 || d % groups != 0)
       return fail("down_dims entry " + std::to_string(d) + " is not a positive multiple of groups = " +
@@ -61,7 +70,9 @@ bool UnetConfig::IsValid(std::string* why) const {
       return fail("down_dims entry " + std::to_string(d) + " is not a multiple of attention_heads = " +
                   std::to_string(attention_heads) + " (each head takes an equal share of channels)");
   }
-  if (token_dim < 1) return fail("token_dim = " + std::to_string(token_dim) + "; must be >= 1");
+  if (token_dim < 1 || token_dim > kMaxChannels)
+    return fail("token_dim = " + std::to_string(token_dim) + "; must be in [1, " +
+                std::to_string(kMaxChannels) + "]");
   if (cond_dim == 0 && cond_tokens != 0)
     return fail("cond_tokens = " + std::to_string(cond_tokens) + "; must be 0 when cond_dim = 0");
   if (cond_dim > 0 && (cond_tokens < 1 || cond_dim % cond_tokens != 0))

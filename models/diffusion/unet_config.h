@@ -68,6 +68,8 @@ bool ParseUnetConditioning(const std::string& name, UnetConditioning* conditioni
 
 struct UnetConfig {
   static constexpr int kMaxHorizon = 1024;
+  static constexpr int kMaxChannels = 8192;   // per down_dims entry, and token_dim
+  static constexpr int kMaxKernelSize = 63;
   int action_dim = 3;           // channels of x
   int horizon = 16;             // length of x; divisible by 2^(levels-1), <= kMaxHorizon
   int cond_dim = 0;             // length of the observation conditioning vector

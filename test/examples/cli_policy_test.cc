@@ -421,7 +421,7 @@ TEST_F(CliTest, TrainPolicyChecksItsOptionsBeforeReadingTheData) {
                      "steps = 0; must be >= 1");
   ExpectOneLineError(Glimpse("train-policy --data " + (dir_ / "nodata").string() + " --out " +
                              model.string() + " --threads -1"),
-                     "threads = -1; must be >= 0");
+                     "threads = -1; must be in [0, 1024]");
   for (const auto& [dims, why] : {std::pair{"16,abc", "'abc' is not an integer"},
                                   std::pair{"16x,32", "'16x' is not an integer"},
                                   std::pair{"99999999999", "'99999999999' is out of range"}})

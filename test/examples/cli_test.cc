@@ -266,7 +266,7 @@ TEST_F(CliTest, BadNoiseThreadsAndUnparsableFlagsGiveOneLine) {
       Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --sigma-omega 0.8" + out),
       "--sigma-omega = 0.8; must be <= 0.785398");
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 1 --threads -2" + out),
-                     "--threads = -2; must be >= 0");
+                     "--threads = -2; must be in [0, 1024]");
   ExpectOneLineError(Glimpse("estimate --data " + Data().string() + " --threads -1"),
                      "--threads = -1");
   ExpectOneLineError(Glimpse("demo --threads -3"), "--threads = -3");

@@ -59,7 +59,7 @@ TEST(UnetConfigTest, CrossAttentionConstraintsAreNamed) {
 
   c = SmallCrossAttentionConfig();
   c.token_dim = 0;
-  EXPECT_THAT(Why(c), HasSubstr("token_dim = 0; must be >= 1"));
+  EXPECT_THAT(Why(c), HasSubstr("token_dim = 0; must be in [1, 8192]"));
 }
 
 }  // namespace
