@@ -88,8 +88,8 @@ void AddTrainPolicyCommand(CLI::App& app) {
     UseTrainingKernels(cap);
     // Refuse before the work, not after it.
     RequireThreads(args->threads);
-    if (std::filesystem::path(checkpoint).lexically_normal() ==
-        std::filesystem::path(args->out).lexically_normal())
+    if (std::filesystem::weakly_canonical(checkpoint) ==
+        std::filesystem::weakly_canonical(args->out))
       throw std::invalid_argument("--checkpoint is --out (" + args->out +
                                   "): the checkpoint would take the model's place");
     CheckFileOutput(args->out, args->force, IsDiffusionModelFile);

@@ -89,6 +89,10 @@ TEST_F(CliTest, OutputPathsThatAreNotPlainFilesAreRefusedBeforeTheWork) {
   ExpectOneLineError(Glimpse("train-policy" + data + " --out " + model.string() +
                              " --checkpoint " + model.string()),
                      "--checkpoint is --out");
+  // The same file by another path.
+  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + model.string() +
+                             " --checkpoint " + (dir_ / "." / "same.gdp").string()),
+                     "--checkpoint is --out");
   EXPECT_FALSE(fs::exists(model));
 }
 
