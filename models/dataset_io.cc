@@ -31,7 +31,7 @@ constexpr int kFormatVersion = 1;
 constexpr double kMaxDiagonalsOutside = 1e6;
 
 bool FarOutside(const Box& bounds, const Vec2& p) {
-  const double margin = kMaxDiagonalsOutside * (bounds.max - bounds.min).norm();
+  const double margin = kMaxDiagonalsOutside * bounds.diagonal();
   return !(p.x() >= bounds.min.x() - margin && p.x() <= bounds.max.x() + margin &&
            p.y() >= bounds.min.y() - margin && p.y() <= bounds.max.y() + margin);
 }
@@ -135,7 +135,7 @@ DatasetInfo ReadMeta(const std::string& path, World* world_template, size_t* cou
   world_template->start.psi = start[3];
   world_template->goal = Vec2(goal[0], goal[1]);
   world_template->goal_tolerance = meta.Number("world.goal_tolerance");
-  const double diagonal = (world_template->bounds.max - world_template->bounds.min).norm();
+  const double diagonal = world_template->bounds.diagonal();
   if (!(world_template->goal_tolerance >= 0.0 && world_template->goal_tolerance <= diagonal))
     meta.Fail("world.goal_tolerance", "must be in [0, the world's diagonal " +
                                           ShownNumber(diagonal) + "]");
@@ -233,7 +233,7 @@ void ReadObstacles(const std::string& dir, Dataset* data) {
     if (FarOutside(w.bounds, c))
       csv.Fail(3, "the centre lies more than a million world diagonals outside world.bounds");
     const double radius = csv.Number(5);
-    if (!(radius >= 0.0 && radius <= (w.bounds.max - w.bounds.min).norm()))
+    if (!(radius >= 0.0 && radius <= w.bounds.diagonal()))
       csv.Fail(5, "must be in [0, the world's diagonal]");
     // Every column is a number in every row, even where the motion ignores it: a
     // letter in one is a damaged file, not a default.

@@ -22,6 +22,9 @@ namespace glimpse {
 struct Box {
   Vec2 min = Vec2::Zero();
   Vec2 max = Vec2::Zero();
+  // The yardstick of what a world can hold: noise, radii and tolerances past it are
+  // refused as corrupt or mistyped.
+  double diagonal() const { return (max - min).norm(); }
 };
 
 class Obstacle {

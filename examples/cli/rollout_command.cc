@@ -74,7 +74,7 @@ void AddRolloutCommand(CLI::App& app) {
     if (!t->empty()) scenario.truth["theta_obs"] = args->theta_obs;
     if (!p->empty()) scenario.truth["p_obs"] = args->p_obs;
     RequireTrajectories(args->trajectories);
-    const double diagonal = (scenario.world.bounds.max - scenario.world.bounds.min).norm();
+    const double diagonal = scenario.world.bounds.diagonal();
     if (!(args->agent_radius >= 0 && args->agent_radius <= diagonal))
       throw std::invalid_argument("--agent-radius = " + ShownNumber(args->agent_radius) +
                                   "; must be in [0, the world's diagonal " +

@@ -51,8 +51,7 @@ void AddSimulateCommand(CLI::App& app) {
     RequireTrajectories(args->trajectories);
     s.noise.sigma = {args->sigma_v, args->sigma_omega, 0.0};
     s.noise.lapse = args->lapse;
-    const auto max_sigma =
-        MaxRecordedSigma((s.world.bounds.max - s.world.bounds.min).norm(), s.h);
+    const auto max_sigma = MaxRecordedSigma(s.world.bounds.diagonal(), s.h);
     for (const auto& [flag, sigma, max] :
          {std::tuple{"--sigma-v", args->sigma_v, max_sigma[0]},
           std::tuple{"--sigma-omega", args->sigma_omega, max_sigma[1]}}) {

@@ -10,15 +10,16 @@ namespace {
 
 TEST_F(CliTest, FlagValuesThatCrashedOrRanAwayAreRefused) {
   const std::string data = " --data " + Data().string();
+  const auto train = [&](const std::string& flags) {
+    return Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() + " " + flags);
+  };
   // A million threads crashed OpenMP's pool (SIGSEGV).
   ExpectOneLineError(Glimpse("estimate" + data + " --threads 1000000"),
                      "--threads = 1000000; must be in [0, 1024]");
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 2 --threads 5000 "
                              "--out " + (dir_ / "threads").string()),
                      "--threads = 5000");
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --threads 5000"),
-                     "--threads = 5000");
+  ExpectOneLineError(train("--threads 5000"), "--threads = 5000");
   // 2^31 - 1 trajectories ended in std::bad_alloc, naming nothing.
   ExpectOneLineError(Glimpse("simulate --scenario paper-obs-1 --trajectories 2147483647 --out " +
                              (dir_ / "many").string()),
@@ -27,22 +28,16 @@ TEST_F(CliTest, FlagValuesThatCrashedOrRanAwayAreRefused) {
   ExpectOneLineError(Glimpse("estimate" + data + " --bootstrap 2147483647"),
                      "--bootstrap = 2147483647; must be in [0, 10000]");
   // A plan spans stride x horizon steps in int: 2^29 overflowed (SIGSEGV).
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --action-stride 536870911"),
+  ExpectOneLineError(train("--action-stride 536870911"),
                      "--action-stride = 536870911; must be in [1, 65536]");
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --batch-size 2147483647"),
+  ExpectOneLineError(train("--batch-size 2147483647"),
                      "batch_size = 2147483647; must be in [1, 65536]");
   // LibTorch's allocation failure was a 4 KB stack trace naming no option.
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --down-dims 100000"),
-                     "down_dims entry 100000; at most 8192");
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --kernel-size 2147483647"),
+  ExpectOneLineError(train("--down-dims 100000"), "down_dims entry 100000; at most 8192");
+  ExpectOneLineError(train("--kernel-size 2147483647"),
                      "kernel_size = 2147483647; at most 63");
   // Trained to NaN weights with exit 0.
-  ExpectOneLineError(Glimpse("train-policy" + data + " --out " + (dir_ / "t.gdp").string() +
-                             " --learning-rate 99999999999999999999"),
+  ExpectOneLineError(train("--learning-rate 99999999999999999999"),
                      "learning_rate = 1e+20; must be in (0, 1]");
   EXPECT_FALSE(fs::exists(dir_ / "t.gdp"));
 }
